@@ -222,12 +222,12 @@ def _cmd_compare(args) -> int:
 
 
 def _cmd_capture_integrate(args) -> int:
-    from capture_pipeline.integration.io import InputError, integrate_files
+    from capture_pipeline.integration.io import integrate_files
 
     try:
         report = integrate_files(args.normals, args.out, args.mask, args.K, args.method,
-                                 args.pixel_size, args.force)
-    except (InputError, FileExistsError) as error:
+                                 args.pixel_size, args.force, args.prior, args.prior_crossover)
+    except (ValueError, FileExistsError) as error:  # InputError names the file
         raise SceneError(str(error)) from None
     print(f"{args.out}/depth.exr: {report['method']}, {report['projection']}, "
           f"{report['pixels']} pixels in {report['seconds']:.2f} s")
@@ -418,6 +418,11 @@ def build_parser() -> argparse.ArgumentParser:
     integrate.add_argument("--method", default="dct", choices=["dct", "fft", "lsq", "bilateral"])
     integrate.add_argument("--pixel-size", type=float, default=1.0,
                            help="pixel pitch (e.g. mm) for orthographic depth")
+    integrate.add_argument("--prior", metavar="DEPTH|plane",
+                           help="coarse depth (.exr/.npy, output units) or 'plane': its "
+                                "low frequencies replace the normals'")
+    integrate.add_argument("--prior-crossover", type=float, default=64.0, metavar="PX",
+                           help="wavelength (pixels) where prior and normals weigh one half")
     integrate.add_argument("--force", action="store_true")
     integrate.set_defaults(func=_cmd_capture_integrate)
     ps = capture.add_parser("ps", help="photometric stereo (DiLiGenT folder or rig manifest)")

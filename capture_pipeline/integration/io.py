@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_normals", "read_mask", "read_intrinsics", "integrate_files"]
+__all__ = ["read_normals", "read_mask", "read_intrinsics", "read_depth", "integrate_files"]
 
 
 class InputError(ValueError):
@@ -66,9 +66,62 @@ def read_intrinsics(path, shape) -> np.ndarray:
     return K
 
 
+def read_depth(path, shape) -> np.ndarray:
+    """(H, W) float64 depth prior from an EXR (channel Z, Y or R) or a ``.npy``; NaN = unknown."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file (the depth prior)")
+    if path.suffix.lower() == ".npy":
+        depth = np.load(path).astype(np.float64)
+    elif path.suffix.lower() == ".exr":
+        import OpenEXR
+
+        with OpenEXR.File(str(path), separate_channels=True) as exr:
+            channels = {k: np.array(v.pixels) for k, v in exr.channels().items()}
+        name = next((n for n in ("Z", "Y", "R") if n in channels), None)
+        if name is None:
+            raise InputError(f"{path}: a depth prior needs a Z (or Y, R) channel; has "
+                             f"{sorted(channels)}")
+        depth = channels[name].astype(np.float64)
+    else:
+        raise InputError(f"{path}: a depth prior must be .exr or .npy")
+    if depth.shape != tuple(shape):
+        raise InputError(f"{path}: the prior is {depth.shape[-1]}x{depth.shape[0]}, the normals "
+                         f"{shape[1]}x{shape[0]}")
+    return depth
+
+
+def _fuse(depth, mask, prior, crossover_px, K):
+    """Depth fused with a prior file or a named prior; returns (depth, report entries)."""
+    from capture_pipeline.integration.prior_fusion import PRIORS, fuse_with_prior
+
+    if prior in PRIORS:
+        target = PRIORS[prior](depth, mask)
+        scale = 1.0
+    else:
+        target = read_depth(prior, depth.shape)
+        known = mask & np.isfinite(target) & np.isfinite(depth)
+        if not known.any():
+            raise InputError(f"{prior}: the prior has no finite value on the mask")
+        # Perspective depth is relative (median 1): the prior gives it its metric scale.
+        scale = float(np.median(target[known] / depth[known])) if K is not None else 1.0
+        if K is None:
+            target = target - np.median(target[known] - depth[known])
+    fused = fuse_with_prior(scale * depth, target, mask, crossover_px)
+    return fused, {"prior": str(prior), "prior_crossover_px": crossover_px,
+                   "prior_scale": scale,
+            "fusion": "screened Poisson, Nehab et al. 2005"}
+
+
 def integrate_files(normals_path, out_dir, mask_path=None, K_path=None, method="dct",
-                    pixel_size: float = 1.0, force: bool = False) -> dict:
-    """Integrate a normal map to ``out_dir/depth.exr`` and ``report.json``; returns the report."""
+                    pixel_size: float = 1.0, force: bool = False, prior=None,
+                    crossover_px: float = 64.0) -> dict:
+    """Integrate a normal map to ``out_dir/depth.exr`` and ``report.json``; returns the report.
+
+    ``prior`` (a depth file in the output's units, or ``"plane"``) replaces the wavelengths
+    above ``crossover_px`` pixels (see ``prior_fusion``); with K, the prior also sets the
+    metric scale.
+    """
     import OpenEXR
 
     from capture_pipeline.integration import integrate_normals
@@ -88,6 +141,9 @@ def integrate_files(normals_path, out_dir, mask_path=None, K_path=None, method="
     t0 = time.perf_counter()
     depth = integrate_normals(np.where(finite[..., None], normals, 0.0), mask, method, K,
                               pixel_size)
+    fusion = {}
+    if prior is not None:
+        depth, fusion = _fuse(depth, mask, prior, crossover_px, K)
     seconds = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     with atomic_path(out / "depth.exr") as tmp:
@@ -96,9 +152,10 @@ def integrate_files(normals_path, out_dir, mask_path=None, K_path=None, method="
     report = {"normals": str(normals_path), "mask": str(mask_path) if mask_path else None,
               "K": K.tolist() if K is not None else None, "method": method,
               "projection": "perspective" if K is not None else "orthographic",
-              "depth_units": "relative (median 1)" if K is not None else
+              "depth_units": "prior units" if fusion else
+              "relative (median 1)" if K is not None else
               ("pixel_size units" if pixel_size != 1.0 else "pixels"),
               "pixels": int(mask.sum()), "non_finite_normals_masked": non_finite,
-              "seconds": round(seconds, 3)}
+              "seconds": round(seconds, 3), **fusion}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report

@@ -17,10 +17,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["integrate_least_squares"]
+__all__ = ["difference_operator", "integrate_least_squares"]
 
 
-def _difference_operator(mask: np.ndarray):
+def difference_operator(mask: np.ndarray):
     """(D sparse (edges x pixels), edge index pairs for x and y) over the mask's 4-neighbours."""
     from scipy import sparse
 
@@ -55,7 +55,7 @@ def integrate_least_squares(gradients: np.ndarray, mask: np.ndarray | None = Non
     mask = np.ones(g.shape[:2], bool) if mask is None else np.asarray(mask, bool)
     if not mask.any():
         raise ValueError("the mask is empty")
-    matrix, sources = _difference_operator(mask)
+    matrix, sources = difference_operator(mask)
     rhs = []
     for axis, i, j, di, dj in sources:
         component = 0 if axis == 0 else 1
