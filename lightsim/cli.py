@@ -239,7 +239,8 @@ def _cmd_capture_asset(args) -> int:
 
     try:
         report = write_painting_asset(args.maps, args.out, args.support, args.size_mm,
-                                      args.ior, args.step, args.force)
+                                      args.ior, args.step, args.force, args.decimate,
+                                      args.panel_mm, args.tiff)
     except (AssetInputError, FileExistsError, ValueError) as error:
         raise SceneError(str(error)) from None
     print(f"{args.out}/painting.usda\n{args.out}/painting.glb\n{report['vertices']} vertices, "
@@ -471,6 +472,12 @@ def build_parser() -> argparse.ArgumentParser:
     asset.add_argument("--out", required=True)
     asset.add_argument("--ior", type=float, help="override (default 1.55 wood, 1.45 canvas)")
     asset.add_argument("--step", type=int, default=1, help="a vertex every STEP pixels")
+    asset.add_argument("--decimate", type=float, metavar="FRACTION",
+                       help="keep this fraction of the triangles (quadric error metrics)")
+    asset.add_argument("--panel-mm", type=float, metavar="THICKNESS",
+                       help="close the painting into a solid panel this thick (back, sides)")
+    asset.add_argument("--tiff", action="store_true",
+                       help="also write tiled pyramidal TIFFs (automatic above 16384 px)")
     asset.add_argument("--force", action="store_true")
     asset.set_defaults(func=_cmd_capture_asset)
 

@@ -189,9 +189,9 @@ def _painting(stage, root, name, spec, looks, frame_material, asset=None):
     y0 = spec["centre_height_m"]
     if asset:
         # The asset is in millimetres with its lower-left corner at the origin, facing +z:
-        # scale it to metres and put that corner on the wall, 3 cm proud of it.
+        # scale it to metres and put that corner on the wall, 3 cm proud of it. The reference
+        # itself is authored on the layer once the stage is closed (see build_camerino).
         canvas = UsdGeom.Xform.Define(stage, f"{root}/{name}/Canvas")
-        canvas.GetPrim().GetReferences().AddReference(asset)
         api = UsdGeom.XformCommonAPI(canvas)
         api.SetTranslate(tuple(float(c) for c in at(-cw / 2, y0 - ch / 2, 0.03)))
         api.SetRotate((0.0, WALL_YAW_DEG[spec["wall"]], 0.0))
@@ -487,6 +487,13 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
                 "shutters", shutters_state)
     lighting.SetVariantSelection("day")
 
+    # Asset paths are relative to the scene file, which an anonymous layer does not have yet:
+    # referencing them through a stage would try (and fail, loudly) to open them from the
+    # working directory. Authored on the bare layer, they resolve when the file is opened.
+    del stage
+    for name, asset in assets.items():
+        spec = layer.GetPrimAtPath(f"{paintings}/{name}/Canvas")
+        spec.referenceList.Prepend(Sdf.Reference(asset))
     text = layer.ExportToString()
     with atomic_path(out) as tmp:
         tmp.write_text(text, encoding="utf-8")

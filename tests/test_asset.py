@@ -153,3 +153,145 @@ def test_camerino_references_a_captured_painting(tmp_path):
     centre, frame_centre = box.GetMidpoint(), frame_box.GetMidpoint()
     assert centre[0] == pytest.approx(frame_centre[0], abs=0.01)
     assert check_compliance(scene)[0] == []
+
+
+def _strokes(h=120, w=160, count=40, seed=0):
+    """A painting-like relief (mm): flat ground with elongated brush strokes 0.2 mm high."""
+    rng = np.random.default_rng(seed)
+    y, x = np.mgrid[0:h, 0:w].astype(float)
+    depth = np.zeros((h, w))
+    for _ in range(count):
+        cx, cy, angle = rng.uniform(0, w), rng.uniform(0, h), rng.uniform(0, np.pi)
+        u = (x - cx) * np.cos(angle) + (y - cy) * np.sin(angle)
+        v = -(x - cx) * np.sin(angle) + (y - cy) * np.cos(angle)
+        depth += 0.2 * np.exp(-(u / 12) ** 2 - (v / 1.5) ** 2)
+    return depth
+
+
+def _heights_on_grid(mesh, pitch, shape):
+    """Rasterise a height-field mesh back onto the pixel grid (barycentric interpolation)."""
+    h, w = shape
+    out = np.full(shape, np.nan)
+    triangles = mesh.vertices[mesh.faces]
+    for cols, rows, z in zip(triangles[..., 0] / pitch, (h - 1) - triangles[..., 1] / pitch,
+                             triangles[..., 2]):
+        rr, cc = np.mgrid[int(np.floor(rows.min())):int(np.ceil(rows.max())) + 1,
+                          int(np.floor(cols.min())):int(np.ceil(cols.max())) + 1]
+        basis = np.array([[cols[0] - cols[2], cols[1] - cols[2]],
+                          [rows[0] - rows[2], rows[1] - rows[2]]])
+        weights = np.linalg.solve(basis, np.stack([cc.ravel() - cols[2], rr.ravel() - rows[2]]))
+        weights = np.vstack([weights, 1 - weights.sum(axis=0)])
+        inside = (weights >= -1e-9).all(axis=0)
+        out[rr.ravel()[inside], cc.ravel()[inside]] = (weights[:, inside] * z[:, None]).sum(axis=0)
+    return out
+
+
+def test_quadric_decimation_keeps_the_relief_better_than_subsampling():
+    """At the triangle count of every 4th vertex (5 % of the grid), quadric error metrics keep
+    brush strokes 5x better than uniform subsampling (RMS 0.005 vs 0.027 mm, measured), cover
+    the whole painting (the border is kept) and keep the texture map."""
+    from capture_pipeline.mesh import decimate_Garland1997
+
+    depth = _strokes()
+    full = grid_mesh(depth, pixel_pitch_mm=0.1)
+    uniform = grid_mesh(depth, pixel_pitch_mm=0.1, step=4)
+    decimated = decimate_Garland1997(full, len(uniform.faces) / len(full.faces))
+    assert len(decimated.faces) == pytest.approx(len(uniform.faces), rel=0.02)
+    h_uniform = _heights_on_grid(uniform, 0.1, depth.shape)
+    h_quadric = _heights_on_grid(decimated, 0.1, depth.shape)
+    assert not np.isnan(h_quadric).any()
+    rms_quadric = np.sqrt(np.mean((h_quadric - depth) ** 2))
+    rms_uniform = np.sqrt(np.nanmean((h_uniform - depth) ** 2))
+    assert rms_quadric < 0.4 * rms_uniform and rms_quadric < 0.02 * np.ptp(depth)
+    # st stays the affine map of (x, y) that the full grid defines.
+    np.testing.assert_allclose(decimated.st[:, 0], decimated.vertices[:, 0] / (159 * 0.1),
+                               atol=1e-9)
+    with pytest.raises(ValueError, match="fraction"):
+        decimate_Garland1997(full, 0.0)
+
+
+@pytest.mark.parametrize("decimate", [None, 0.1])
+def test_solid_panel_is_closed_with_the_exact_volume(decimate):
+    """Front + flat back + walls: watertight, outward (positive volume), and its volume is the
+    integral of (z - z_back) over the front's triangles."""
+    import trimesh
+
+    from capture_pipeline.mesh import decimate_Garland1997, solid_panel
+
+    front = grid_mesh(_strokes(40, 60, 8), pixel_pitch_mm=0.5)
+    if decimate:
+        front = decimate_Garland1997(front, decimate)
+    panel = solid_panel(front, 12.0)
+    closed = trimesh.Trimesh(panel.vertices, panel.faces, process=False)
+    assert closed.is_watertight and closed.is_winding_consistent
+    z_back = front.vertices[:, 2].min() - 12.0
+    tri = front.vertices[front.faces]
+    edge1, edge2 = tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+    area_xy = 0.5 * (edge1[:, 0] * edge2[:, 1] - edge1[:, 1] * edge2[:, 0])
+    expected = float(np.sum(area_xy * (tri[:, :, 2].mean(axis=1) - z_back)))
+    assert closed.volume == pytest.approx(expected, rel=1e-9)
+    painted, wood = panel.parts()
+    assert len(painted.faces) == len(front.faces)
+    assert np.all(trimesh.Trimesh(wood.vertices, wood.faces).face_normals[:, 2] < 0.5)
+    with pytest.raises(ValueError, match="thickness"):
+        solid_panel(front, 0.0)
+
+
+def test_pyramidal_tiff_levels_and_tiles_read_back_by_tifffile(tmp_path):
+    """An independent reader (tifffile) finds tiled levels halving from the exact map."""
+    import tifffile
+
+    from capture_pipeline.asset.pyramid import TIFF_TILE, write_pyramidal_tiff
+
+    pixels = (np.random.default_rng(0).random((700, 900, 3)) * 65535).astype(np.uint16)
+    write_pyramidal_tiff(tmp_path / "albedo.tif", pixels)
+    with tifffile.TiffFile(tmp_path / "albedo.tif") as tif:
+        shapes = [page.shape for page in tif.pages]
+        assert all(page.is_tiled and page.tilewidth == TIFF_TILE for page in tif.pages)
+        np.testing.assert_array_equal(tif.pages[0].asarray(), pixels)
+    assert shapes[:3] == [(700, 900, 3), (350, 450, 3), (175, 225, 3)]
+    with pytest.raises(ValueError, match="uint8 or uint16"):
+        write_pyramidal_tiff(tmp_path / "bad.tif", pixels.astype(np.float32))
+
+
+def test_asset_with_panel_decimation_and_gigapixel_textures(tmp_path, monkeypatch):
+    """--panel-mm adds /Painting/Panel (wood) closing the painting; --decimate thins the
+    canvas; a map longer than the GPU limit (patched to 256 px here) is referenced at the
+    level that fits and kept whole in a pyramidal TIFF. The stage stays compliant and the
+    varnish's ior goes to the paint only."""
+    import trimesh
+    from pxr import Usd, UsdGeom, UsdShade
+
+    from capture_pipeline.asset import pyramid
+    from scenes.compliance import check_compliance
+
+    monkeypatch.setattr(pyramid, "MAX_TEXTURE_SIZE", 256)
+    width, height = _maps(tmp_path / "maps", size=(300, 400))
+    out = tmp_path / "asset"
+    assert main(["capture", "asset", str(tmp_path / "maps"), "--support", "wood", "--size-mm",
+                 str(width), str(height), "--out", str(out), "--decimate", "0.2",
+                 "--panel-mm", "25"]) == 0
+    errors, _ = check_compliance(out / "painting.usda")
+    assert errors == []
+    report = json.loads((out / "report.json").read_text())
+    assert report["triangles"] == pytest.approx(0.2 * report["grid_triangles"], rel=0.02)
+    assert report["texture_size"] == [200, 150] and report["pyramidal_tiffs"] == [
+        "albedo.tif", "normal.tif", "roughness.tif"]
+    stage = Usd.Stage.Open(str(out / "painting.usda"))
+    canvas = UsdGeom.Mesh(stage.GetPrimAtPath("/Painting/Canvas"))
+    panel = UsdGeom.Mesh(stage.GetPrimAtPath("/Painting/Panel"))
+    points = np.concatenate([np.array(canvas.GetPointsAttr().Get()),
+                             np.array(panel.GetPointsAttr().Get())])
+    assert np.ptp(points[:, 2]) == pytest.approx(25.0 + report["relief_mm"], rel=1e-3)
+    bound = UsdShade.MaterialBindingAPI(panel.GetPrim()).ComputeBoundMaterial()[0]
+    assert bound.GetPath() == "/Painting/Looks/Wood"
+    data = (out / "painting.glb").read_bytes()
+    length = struct.unpack_from("<I", data, 12)[0]
+    document = json.loads(data[20:20 + length])
+    iors = {m["name"]: m.get("extensions", {}).get("KHR_materials_ior") for m in
+            document["materials"]}
+    assert iors["paint"] == {"ior": 1.55} and iors["wood"] is None
+    scene = trimesh.load(out / "painting.glb")
+    merged = trimesh.util.concatenate(list(scene.geometry.values()))
+    merged.merge_vertices(merge_tex=True, merge_norm=True)
+    assert merged.is_watertight

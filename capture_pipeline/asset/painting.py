@@ -12,7 +12,10 @@ right, y up, z towards the viewer), ``roughness.{exr,png}`` (perceptual roughnes
 * ``painting.glb``: glTF 2.0 with base colour, normal and metallic-roughness textures and the
   ``KHR_materials_ior`` extension;
 * ``textures/``: the maps as PNG and their mip pyramids (``*_mip1.png``... halving down to
-  256 px) so a renderer can pick the level a viewing distance needs.
+  256 px) so a renderer can pick the level a viewing distance needs; maps longer than a GPU
+  texture (16384 px) are referenced at the largest level that fits and kept at full resolution
+  as tiled pyramidal TIFF (``*.tif``), which can also be asked for at any size (see
+  ``pyramid``).
 
 In the maps' tangent space (s along the painting's width, t up its height), the normal map's
 components are the camera-frame normal's: the same PNG serves USD, Mitsuba and glTF (+Y up).
@@ -31,15 +34,19 @@ from pathlib import Path
 
 import numpy as np
 
+from capture_pipeline.asset import pyramid
 from capture_pipeline.imageio import write_png
 
-__all__ = ["IOR_BY_SUPPORT", "MIP_MIN_SIZE", "read_maps", "write_painting_asset"]
+__all__ = ["IOR_BY_SUPPORT", "PANEL_COLOUR", "PANEL_ROUGHNESS", "read_maps",
+           "write_painting_asset"]
 
 IOR_BY_SUPPORT = {"wood": 1.55, "canvas": 1.45}
 """Refractive index of varnished oil paint by support (the reference workflow's values)."""
 
-MIP_MIN_SIZE = 256
-"""The smallest mip level's longer side, pixels."""
+PANEL_COLOUR = (0.36, 0.25, 0.15)
+PANEL_ROUGHNESS = 0.7
+"""Unfinished poplar seen from the back and sides (linear sRGB albedo, an estimate: the
+reference workflow does not measure the panel's back)."""
 
 
 class AssetInputError(ValueError):
@@ -122,22 +129,25 @@ def _srgb8(linear: np.ndarray) -> np.ndarray:
     return np.round(srgb_encode(np.clip(linear, 0, 1)) * 255).astype(np.uint8)
 
 
-def _pyramid(path: Path, pixels: np.ndarray) -> list[str]:
-    import cv2
+def _usd_mesh(stage, path: str, mesh, with_st: bool):
+    from pxr import Sdf, UsdGeom, Vt
 
-    levels, level, image = [], 1, pixels
-    while max(image.shape[:2]) > MIP_MIN_SIZE:
-        h, w = image.shape[:2]
-        image = cv2.resize(image, (max(1, w // 2), max(1, h // 2)), interpolation=cv2.INTER_AREA)
-        name = f"{path.stem}_mip{level}.png"
-        write_png(path.with_name(name), image)
-        levels.append(name)
-        level += 1
-    return levels
+    prim = UsdGeom.Mesh.Define(stage, path)
+    prim.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(mesh.vertices.astype(np.float32)))
+    prim.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(
+        np.full(len(mesh.faces), 3, dtype=np.int32)))
+    prim.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(mesh.faces.ravel().astype(np.int32)))
+    prim.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    prim.CreateExtentAttr([tuple(mesh.vertices.min(axis=0)), tuple(mesh.vertices.max(axis=0))])
+    if with_st:
+        UsdGeom.PrimvarsAPI(prim).CreatePrimvar(
+            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex
+        ).Set(Vt.Vec2fArray.FromNumpy(mesh.st.astype(np.float32)))
+    return prim
 
 
-def _usd(out: Path, mesh, size_mm, support: str, ior: float, thumbnail: str):
-    from pxr import Kind, Sdf, Usd, UsdGeom, UsdShade, Vt
+def _usd(out: Path, mesh, size_mm, support: str, ior: float, thumbnail: str, panel=None):
+    from pxr import Kind, Sdf, Usd, UsdGeom, UsdShade
 
     from lightsim.atomic import atomic_path
 
@@ -154,17 +164,7 @@ def _usd(out: Path, mesh, size_mm, support: str, ior: float, thumbnail: str):
     root.GetPrim().CreateAttribute("lightsim:support", Sdf.ValueTypeNames.Token).Set(support)
     root.GetPrim().CreateAttribute("lightsim:size_mm", Sdf.ValueTypeNames.Float2).Set(
         tuple(float(v) for v in size_mm))
-    canvas = UsdGeom.Mesh.Define(stage, "/Painting/Canvas")
-    canvas.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(mesh.vertices.astype(np.float32)))
-    canvas.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(
-        np.full(len(mesh.faces), 3, dtype=np.int32)))
-    canvas.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(
-        mesh.faces.ravel().astype(np.int32)))
-    canvas.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
-    canvas.CreateExtentAttr([tuple(mesh.vertices.min(axis=0)), tuple(mesh.vertices.max(axis=0))])
-    UsdGeom.PrimvarsAPI(canvas).CreatePrimvar(
-        "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex
-    ).Set(Vt.Vec2fArray.FromNumpy(mesh.st.astype(np.float32)))
+    canvas = _usd_mesh(stage, "/Painting/Canvas", mesh, with_st=True)
     material = UsdShade.Material.Define(stage, "/Painting/Looks/Paint")
     surface = UsdShade.Shader.Define(stage, "/Painting/Looks/Paint/PreviewSurface")
     surface.CreateIdAttr("UsdPreviewSurface")
@@ -193,12 +193,21 @@ def _usd(out: Path, mesh, size_mm, support: str, ior: float, thumbnail: str):
                              else Sdf.ValueTypeNames.Float)
         surface.CreateInput(target, kind).ConnectToSource(texture.ConnectableAPI(), output)
     UsdShade.MaterialBindingAPI.Apply(canvas.GetPrim()).Bind(material)
+    if panel is not None:
+        wood = UsdShade.Material.Define(stage, "/Painting/Looks/Wood")
+        shader = UsdShade.Shader.Define(stage, "/Painting/Looks/Wood/PreviewSurface")
+        shader.CreateIdAttr("UsdPreviewSurface")
+        shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(PANEL_COLOUR)
+        shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(PANEL_ROUGHNESS)
+        wood.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
+        back = _usd_mesh(stage, "/Painting/Panel", panel, with_st=False)
+        UsdShade.MaterialBindingAPI.Apply(back.GetPrim()).Bind(wood)
     with atomic_path(out / "painting.usda") as tmp:
         tmp.write_text(layer.ExportToString(), encoding="utf-8")
 
 
-def _glb(out: Path, mesh, textures: dict, ior: float):
-    """glTF binary through trimesh, then KHR_materials_ior added to its JSON chunk."""
+def _glb(out: Path, mesh, textures: dict, ior: float, panel=None):
+    """glTF binary through trimesh, then KHR_materials_ior added to the paint's material."""
     import trimesh
     from PIL import Image
 
@@ -206,17 +215,27 @@ def _glb(out: Path, mesh, textures: dict, ior: float):
 
     material = trimesh.visual.material.PBRMaterial(
         baseColorTexture=Image.fromarray(textures["albedo"]),
-        normalTexture=Image.fromarray((textures["normal16"] // 257).astype(np.uint8)),
+        normalTexture=Image.fromarray((textures["normal"] // 257).astype(np.uint8)),
         metallicRoughnessTexture=Image.fromarray(textures["metal_rough"]),
-        metallicFactor=0.0, roughnessFactor=1.0)
+        metallicFactor=0.0, roughnessFactor=1.0, name="paint")
     uv = np.stack([mesh.st[:, 0], 1.0 - mesh.st[:, 1]], axis=1)  # glTF: v down
-    scene_mesh = trimesh.Trimesh(mesh.vertices / 1000.0, mesh.faces, process=False,
-                                 visual=trimesh.visual.TextureVisuals(uv=uv, material=material))
-    data = scene_mesh.export(file_type="glb")
+    scene = trimesh.Scene()
+    scene.add_geometry(trimesh.Trimesh(
+        mesh.vertices / 1000.0, mesh.faces, process=False,
+        visual=trimesh.visual.TextureVisuals(uv=uv, material=material)), geom_name="Canvas")
+    if panel is not None:
+        wood = trimesh.visual.material.PBRMaterial(
+            baseColorFactor=[*(float(c) for c in PANEL_COLOUR), 1.0], metallicFactor=0.0,
+            roughnessFactor=PANEL_ROUGHNESS, name="wood")
+        scene.add_geometry(trimesh.Trimesh(
+            panel.vertices / 1000.0, panel.faces, process=False,
+            visual=trimesh.visual.TextureVisuals(material=wood)), geom_name="Panel")
+    data = scene.export(file_type="glb")
     length = struct.unpack_from("<I", data, 12)[0]
     document = json.loads(data[20:20 + length])
     for entry in document.get("materials", []):
-        entry.setdefault("extensions", {})["KHR_materials_ior"] = {"ior": float(ior)}
+        if entry.get("name") == "paint":
+            entry.setdefault("extensions", {})["KHR_materials_ior"] = {"ior": float(ior)}
     document["extensionsUsed"] = sorted(set(document.get("extensionsUsed", []))
                                         | {"KHR_materials_ior"})
     encoded = json.dumps(document, separators=(",", ":")).encode()
@@ -230,9 +249,16 @@ def _glb(out: Path, mesh, textures: dict, ior: float):
 
 
 def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | None = None,
-                         step: int = 1, force: bool = False) -> dict:
-    """Write the USD and glTF painting asset; returns a report (also ``report.json``)."""
-    from capture_pipeline.mesh import grid_mesh
+                         step: int = 1, force: bool = False, decimate: float | None = None,
+                         panel_mm: float | None = None, tiff: bool = False) -> dict:
+    """Write the USD and glTF painting asset; returns a report (also ``report.json``).
+
+    ``decimate`` keeps that fraction of the grid's triangles (quadric error metrics, border
+    kept); ``panel_mm`` closes the painting into a solid panel that thick (back and sides in a
+    separate ``/Painting/Panel`` mesh with a wood material); ``tiff`` writes the tiled
+    pyramidal TIFFs even for maps that fit a GPU texture.
+    """
+    from capture_pipeline.mesh import decimate_Garland1997, grid_mesh, solid_panel
     from lightsim.atomic import write_text_atomic
 
     if support not in IOR_BY_SUPPORT:
@@ -252,33 +278,42 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
     ior = IOR_BY_SUPPORT[support] if ior is None else float(ior)
     depth = maps.get("depth", np.zeros((h, w)))
     mesh = grid_mesh(np.nan_to_num(depth - np.nanmedian(depth)), maps.get("mask"), pitch, step)
-    textures = {
+    grid_triangles = len(mesh.faces)
+    if decimate is not None:
+        mesh = decimate_Garland1997(mesh, decimate)
+    panel = solid_panel(mesh, panel_mm).parts()[1] if panel_mm is not None else None
+    full = {
         "albedo": _srgb8(maps["albedo"]),
-        "normal16": np.round((maps["normal"] + 1.0) / 2.0 * 65535).astype(np.uint16),
-        "roughness16": np.round(np.clip(maps["roughness"], 0, 1) * 65535).astype(np.uint16),
+        "normal": np.round((maps["normal"] + 1.0) / 2.0 * 65535).astype(np.uint16),
+        "roughness": np.round(np.clip(maps["roughness"], 0, 1) * 65535).astype(np.uint16),
     }
-    rough8 = (textures["roughness16"] // 257).astype(np.uint8)
-    textures["metal_rough"] = np.stack([np.zeros_like(rough8), rough8, np.zeros_like(rough8)],
-                                       axis=2)
     folder = out / "textures"
     folder.mkdir(parents=True, exist_ok=True)
-    pyramids = {}
-    for name, pixels in (("albedo.png", textures["albedo"]), ("normal.png", textures["normal16"]),
-                         ("roughness.png", textures["roughness16"])):
-        write_png(folder / name, pixels)
-        pyramids[name] = _pyramid(folder / name, pixels)
+    pyramids, tiffs, textures = {}, [], {}
+    for name, pixels in full.items():
+        if tiff or max(pixels.shape[:2]) > pyramid.MAX_TEXTURE_SIZE:
+            pyramid.write_pyramidal_tiff(folder / f"{name}.tif", pixels)
+            tiffs.append(f"{name}.tif")
+        textures[name] = pyramid.fit_texture(pixels)
+        pyramids[f"{name}.png"] = pyramid.write_mip_pngs(folder / f"{name}.png", textures[name])
+    rough8 = (textures["roughness"] // 257).astype(np.uint8)
+    textures["metal_rough"] = np.stack([np.zeros_like(rough8), rough8, np.zeros_like(rough8)],
+                                       axis=2)
     import cv2
 
     scale = 256 / max(h, w)
     thumbnail = cv2.resize(textures["albedo"], (max(1, int(w * scale)), max(1, int(h * scale))),
                            interpolation=cv2.INTER_AREA)
     write_png(out / "thumbnail.png", thumbnail)
-    _usd(out, mesh, (width_mm, height_mm), support, ior, "./thumbnail.png")
-    _glb(out, mesh, textures, ior)
+    _usd(out, mesh, (width_mm, height_mm), support, ior, "./thumbnail.png", panel)
+    _glb(out, mesh, textures, ior, panel)
     report = {"maps": str(maps_dir), "support": support, "ior": ior,
               "size_mm": [width_mm, height_mm], "pixel_pitch_mm": pitch,
               "vertices": int(len(mesh.vertices)), "triangles": int(len(mesh.faces)),
+              "grid_triangles": grid_triangles, "decimate": decimate, "panel_mm": panel_mm,
+              "panel_triangles": 0 if panel is None else int(len(panel.faces)),
               "non_finite_normals": maps["non_finite_normals"], "pyramids": pyramids,
+              "texture_size": list(textures["albedo"].shape[1::-1]), "pyramidal_tiffs": tiffs,
               "relief_mm": float(np.ptp(mesh.vertices[:, 2]))}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report

@@ -40,27 +40,48 @@ def crossover_weight(crossover_px: float) -> float:
     return float(4.0 * np.sin(np.pi / crossover_px) ** 2)
 
 
-def fit_plane(depth: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-    """(H, W) least-squares plane ``a x + b y + c`` through ``depth`` over ``mask``."""
-    depth = np.asarray(depth, dtype=np.float64)
+def fit_plane(depth: np.ndarray, mask: np.ndarray | None = None,
+              chunk_rows: int = 1024) -> np.ndarray:
+    """(H, W) least-squares plane ``a col + b row + c`` through ``depth`` over ``mask``.
+
+    The normal equations are accumulated from per-row moments (counts and sums of col, col^2,
+    z and col z over the valid pixels) by blocks of rows, so no design matrix is formed.
+    """
+    depth = np.asarray(depth)
     valid = np.isfinite(depth) if mask is None else (np.asarray(mask, bool) & np.isfinite(depth))
-    rows, cols = np.nonzero(valid)
-    design = np.stack([cols, rows, np.ones_like(rows)], axis=1).astype(np.float64)
-    coefficients, *_ = np.linalg.lstsq(design, depth[valid], rcond=None)
-    yy, xx = np.mgrid[0:depth.shape[0], 0:depth.shape[1]]
-    return coefficients[0] * xx + coefficients[1] * yy + coefficients[2]
+    h, w = depth.shape
+    cols = np.arange(w, dtype=np.float64)
+    normal, rhs = np.zeros((3, 3)), np.zeros(3)
+    for start in range(0, h, chunk_rows):
+        weight = valid[start:start + chunk_rows].astype(np.float64)
+        z = np.where(weight > 0, depth[start:start + chunk_rows], 0.0)
+        rows = np.arange(start, start + len(weight), dtype=np.float64)
+        n, sx, sxx = weight.sum(axis=1), weight @ cols, weight @ (cols * cols)
+        sz, sxz = z.sum(axis=1), z @ cols
+        normal += [[sxx.sum(), (rows * sx).sum(), sx.sum()],
+                   [(rows * sx).sum(), (rows * rows * n).sum(), (rows * n).sum()],
+                   [sx.sum(), (rows * n).sum(), n.sum()]]
+        rhs += [sxz.sum(), (rows * sz).sum(), sz.sum()]
+    a, b, c = np.linalg.solve(normal, rhs)
+    return np.add.outer(b * np.arange(h) + c, a * cols)
 
 
-def _fuse_dct(depth, prior, weight, workers=-1):
+def _fuse_dct(depth, prior, weight, workers=-1, chunk_rows=512):
+    """Blend the two DCT spectra mode by mode; peak memory about four float64 maps."""
     from scipy import fft
 
     h, w = depth.shape
-    mu = (4.0 * np.sin(np.pi * np.arange(h) / (2 * h)) ** 2)[:, None] \
-        + (4.0 * np.sin(np.pi * np.arange(w) / (2 * w)) ** 2)[None, :]
-    spectrum_n = fft.dctn(depth, type=2, norm="ortho", workers=workers)
-    spectrum_p = fft.dctn(prior, type=2, norm="ortho", workers=workers)
-    return fft.idctn((mu * spectrum_n + weight * spectrum_p) / (mu + weight), type=2,
-                     norm="ortho", workers=workers)
+    spectrum = fft.dctn(np.asarray(depth, np.float64), type=2, norm="ortho", workers=workers)
+    spectrum_prior = fft.dctn(np.asarray(prior, np.float64), type=2, norm="ortho",
+                              workers=workers)
+    mu_x = 4.0 * np.sin(np.pi * np.arange(w) / (2 * w)) ** 2
+    mu_y = 4.0 * np.sin(np.pi * np.arange(h) / (2 * h)) ** 2
+    for start in range(0, h, chunk_rows):
+        rows = slice(start, min(start + chunk_rows, h))
+        mu = mu_y[rows, None] + mu_x[None, :]
+        spectrum[rows] = (mu * spectrum[rows] + weight * spectrum_prior[rows]) / (mu + weight)
+    del spectrum_prior
+    return fft.idctn(spectrum, type=2, norm="ortho", workers=workers, overwrite_x=True)
 
 
 def _fuse_sparse(depth, prior, mask, weight, tolerance=1e-10):
@@ -103,8 +124,7 @@ def fuse_with_prior(depth: np.ndarray, prior: np.ndarray, mask: np.ndarray | Non
     ValueError
         Shapes differ, the prior is unknown everywhere on the mask, or a bad crossover.
     """
-    depth = np.asarray(depth, dtype=np.float64)
-    prior = np.asarray(prior, dtype=np.float64)
+    depth, prior = np.asarray(depth), np.asarray(prior)
     if prior.shape != depth.shape:
         raise ValueError(f"the prior is {prior.shape[1]}x{prior.shape[0]}, the depth "
                          f"{depth.shape[1]}x{depth.shape[0]}")
