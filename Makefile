@@ -38,6 +38,7 @@ benchmark: bootstrap
 	$(BIN)/python benchmarks/render.py
 	$(BIN)/python benchmarks/integration.py
 	$(BIN)/python benchmarks/ps.py
+	$(BIN)/python benchmarks/characterisation.py
 
 clean:
 	rm -rf out .pytest_cache

@@ -300,23 +300,16 @@ def _cmd_capture_colour_calibrate(args) -> int:
     from capture_pipeline.colour.chart import parse_corners
     from capture_pipeline.colour.raw import RawError
 
-    if not args.chart_corners:
-        raise SceneError("automatic chart detection is not available yet: give --chart-corners "
-                         "x1,y1,...,x4,y4 (TL, TR, BR, BL in half-resolution pixels)",
-                         file=args.image)
-    reference = None
-    if args.reference:
-        import numpy as np
-
-        reference = np.loadtxt(args.reference, delimiter=",", usecols=(1, 2, 3), skiprows=1)
     try:
-        report = calibrate_chart(args.image, args.out, args.report,
-                                 parse_corners(args.chart_corners), reference)
-    except (RawError, ValueError) as error:
+        corners = parse_corners(args.chart_corners) if args.chart_corners else None
+        report = calibrate_chart(args.image, args.out, args.report, corners, args.reference,
+                                 args.dark, args.flat, args.transfer)
+    except (RawError, ValueError) as error:  # ChartNotFound is a ValueError
         raise SceneError(str(error)) from None
     chosen = report["delta_e2000"][report["chosen"]]
-    print(f"{args.out}: {report['chosen']}, mean CIEDE2000 {chosen['mean']:.3f}, "
-          f"leave-one-out {chosen['loo_mean']:.3f}; report in {args.report}")
+    print(f"{args.out}: {report['chosen']} ({report['linearisation']} linearisation), mean "
+          f"CIEDE2000 {chosen['mean']:.3f}, leave-one-out {chosen['loo_mean']:.3f}; chart "
+          f"{report['corners_from']}; report in {args.report}")
     return 0
 
 
@@ -325,7 +318,8 @@ def _cmd_capture_colour_apply(args) -> int:
 
     try:
         result = apply_to_images(args.profile, args.images, args.out, args.space, args.format,
-                                 progress=sys.stderr.isatty())
+                                 sys.stderr.isatty(), args.resolution, args.dark, args.flat,
+                                 args.transfer)
     except (ValueError, OSError) as error:
         raise SceneError(str(error), file=args.profile) from None
     for path in result["written"]:
@@ -450,20 +444,30 @@ def build_parser() -> argparse.ArgumentParser:
     calibrate.set_defaults(func=_cmd_capture_calibrate_lights)
     colour_cmd = capture.add_parser("colour", help="ColorChecker characterisation").add_subparsers(
         dest="colour_command", required=True)
-    calibrate_colour = colour_cmd.add_parser("calibrate", help="chart RAW to profile.json")
-    calibrate_colour.add_argument("image", help="camera RAW (DNG, .fff, CR2, NEF, ...)")
+    calibrate_colour = colour_cmd.add_parser("calibrate", help="chart capture to profile.json")
+    calibrate_colour.add_argument("image", help="camera RAW (DNG, .fff, CR2, NEF...), TIFF or PNG")
     calibrate_colour.add_argument("--out", required=True, help="profile.json")
     calibrate_colour.add_argument("--report", required=True, help="report folder")
-    calibrate_colour.add_argument("--chart-corners", help="x1,y1,...,x4,y4 (TL, TR, BR, BL)")
-    calibrate_colour.add_argument("--reference", help="CSV: name,X,Y,Z per patch (D50, Y=1)")
-    calibrate_colour.set_defaults(func=_cmd_capture_colour_calibrate)
-    apply_colour = colour_cmd.add_parser("apply", help="profile.json applied to RAW images")
+    calibrate_colour.add_argument("--chart-corners",
+                                  help="x1,y1,...,x4,y4 (TL, TR, BR, BL, half-resolution pixels "
+                                       "for RAW); detected when omitted")
+    calibrate_colour.add_argument("--reference",
+                                  help="the chart's measured values: CGATS or CSV (XYZ or Lab, D50)")
+    apply_colour = colour_cmd.add_parser("apply", help="profile.json applied to captures")
     apply_colour.add_argument("profile")
     apply_colour.add_argument("images", nargs="+")
     apply_colour.add_argument("--out", required=True)
     apply_colour.add_argument("--space", default="prophoto", choices=["prophoto", "rec2020",
-                                                                     "srgb"])
+                                                                      "srgb"])
     apply_colour.add_argument("--format", default="exr", choices=["exr", "tiff"])
+    apply_colour.add_argument("--resolution", default="full", choices=["full", "half"],
+                              help="RAW: demosaicked (full) or 2x2-binned (half)")
+    for command in (calibrate_colour, apply_colour):
+        command.add_argument("--dark", help="dark frame (same camera, exposure, size)")
+        command.add_argument("--flat", help="flat-field frame of a uniform target")
+        command.add_argument("--transfer", choices=["linear", "srgb", "p3", "prophoto"],
+                             help="TIFF/PNG transfer curve (default: from the file's profile)")
+    calibrate_colour.set_defaults(func=_cmd_capture_colour_calibrate)
     apply_colour.set_defaults(func=_cmd_capture_colour_apply)
     asset = capture.add_parser("asset", help="maps to the painting asset (USD + glTF)")
     asset.add_argument("maps", help="folder with albedo, normal, roughness [, depth, mask]")

@@ -1,10 +1,12 @@
 """``lightsim capture colour apply``: a profile applied to a session's RAW images.
 
-Each image is read linearly as the chart was (2x2 Bayer binning, half resolution, no
-demosaicking), taken through the profile to XYZ (D50), then to a linear, explicitly tagged
+Each image is read linearly (RAW demosaicked at full resolution by default, or 2x2-binned at
+half resolution as the chart was; TIFF/PNG decoded; the same dark and flat frames subtracted and
+divided), taken through the profile to XYZ (D50), then to a linear, explicitly tagged
 output space — ProPhoto RGB (D50, no adaptation), ITU-R BT.2020 or sRGB (D65, Bradford
 adaptation) — and written as float EXR (with ``chromaticities``) or 16-bit TIFF. A batch goes on
-past a bad file and lists the failures.
+past a bad file and lists the failures; an image from another camera than the profile's fails,
+one of another size than the chart's is warned about.
 """
 
 from __future__ import annotations
@@ -56,19 +58,41 @@ def _write(path: Path, rgb: np.ndarray, chromaticities: tuple, fmt: str, metadat
                                        "chromaticities": chromaticities}, indent=2) + "\n")
 
 
+def _check_camera(name, profile: dict, image: np.ndarray, resolution: str) -> str | None:
+    """Raise for another camera; return a warning for another size (None if it matches)."""
+    from capture_pipeline.colour.images import read_camera_model
+
+    camera = read_camera_model(name)
+    if camera and profile.get("camera") and camera != profile["camera"]:
+        raise ValueError(f"{name}: taken with {camera!r}, the profile is for "
+                         f"{profile['camera']!r}; calibrate a chart shot with this camera")
+    size = profile.get("image_size")
+    if size and Path(name).suffix.lower() not in (".tif", ".tiff", ".png"):
+        expected = [v * (2 if resolution == "full" else 1) for v in size]
+        if list(image.shape[1::-1]) not in (expected, [v + 1 for v in expected]):
+            return (f"{name}: {image.shape[1]}x{image.shape[0]} pixels, the chart's frame was "
+                    f"{expected[0]}x{expected[1]} at this resolution")
+    return None
+
+
 def apply_to_images(profile_path, images, out_dir, space: str = "prophoto",
-                    fmt: str = "exr", progress: bool = False) -> dict:
-    """Apply a profile to every image; returns ``{"written": [...], "failed": {name: why}}``."""
+                    fmt: str = "exr", progress: bool = False, resolution: str = "full",
+                    dark=None, flat=None, transfer=None) -> dict:
+    """Apply a profile to every image; returns ``{"written": [...], "failed": {name: why},
+    "warnings": [...]}``."""
     from rich.progress import Progress
 
+    from capture_pipeline.colour.calibrate import read_frames
     from capture_pipeline.colour.characterisation import apply_profile
-    from capture_pipeline.colour.raw import RawError, read_raw_binned
+    from capture_pipeline.colour.images import dark_flat, read_linear
+    from capture_pipeline.colour.raw import RawError
 
     if space not in SPACES:
         raise ValueError(f"--space {space!r}: choose one of {sorted(SPACES)}")
     if fmt not in FORMATS:
         raise ValueError(f"--format {fmt!r}: choose one of {FORMATS}")
     profile = json.loads(Path(profile_path).read_text())
+    dark_frame, flat_frame = read_frames(dark, flat, resolution, transfer)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written, failed, warnings = [], {}, []
@@ -76,13 +100,17 @@ def apply_to_images(profile_path, images, out_dir, space: str = "prophoto",
         task = bar.add_task("applying", total=len(images))
         for name in images:
             try:
-                camera_rgb, saturated = read_raw_binned(name)
+                camera_rgb, saturated, info = read_linear(name, resolution, transfer)
+                warning = _check_camera(name, profile, camera_rgb, resolution)
+                camera_rgb = dark_flat(camera_rgb, dark_frame, flat_frame, (name, dark, flat))
                 xyz = apply_profile(camera_rgb, profile)
                 rgb, chromaticities = _to_space(xyz, space)
                 target = out / f"{Path(name).stem}.{fmt}"
                 _write(target, rgb, chromaticities, fmt, {
                     "profile": str(profile_path), "model": profile["model"],
-                    "space": SPACES[space], "linear": True, "source": str(name)})
+                    "space": SPACES[space], "linear": True, "source": str(name),
+                    "input": info})
+                warnings += [warning] if warning else []
                 if saturated.any():
                     warnings.append(f"{name}: {int(saturated.sum())} saturated pixels")
                 written.append(str(target))

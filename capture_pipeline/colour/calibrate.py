@@ -5,8 +5,8 @@ per-patch reference and corrected Lab, and a verdict against heritage-imaging to
 quoted in the project's notes; check the current documents before relying on them):
 
 * FADGI 4-star (paintings): mean CIEDE2000 <= 2.0 and 90th percentile <= 4.0;
-* Metamorfoze "Full": mean <= 3 and max <= 7 (Metamorfoze uses CIEDE2000 with S_L = 1; the
-  verdict here uses the standard CIEDE2000 and says so).
+* Metamorfoze "Full": mean <= 3 and max <= 7, in CIEDE2000 with S_L = 1 (lightness errors
+  unweighted, ``ciede2000.delta_E_CIE2000(..., unit_lightness_weight=True)``).
 """
 
 from __future__ import annotations
@@ -16,20 +16,30 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["TOLERANCES", "calibrate_chart"]
+__all__ = ["TOLERANCES", "calibrate_chart", "read_frames"]
 
 TOLERANCES = {
-    "FADGI 4-star": {"mean": 2.0, "p90": 4.0},
-    "Metamorfoze Full (standard CIEDE2000, not S_L = 1)": {"mean": 3.0, "max": 7.0},
+    "FADGI 4-star": {"metric": "CIEDE2000", "mean": 2.0, "p90": 4.0},
+    "Metamorfoze Full": {"metric": "CIEDE2000 with S_L = 1", "mean": 3.0, "max": 7.0},
 }
+"""Guideline -> the metric it uses and its limits on the chart's patches."""
 
 
-def _verdicts(errors: np.ndarray) -> dict:
-    stats = {"mean": float(errors.mean()), "p90": float(np.percentile(errors, 90)),
-             "max": float(errors.max())}
-    return {name: {"tolerances": limits,
-                   "pass": all(stats[key] <= value for key, value in limits.items())}
-            for name, limits in TOLERANCES.items()}
+def _verdicts(patches: list) -> dict:
+    from capture_pipeline.colour.ciede2000 import delta_E_CIE2000
+
+    reference = np.array([p["reference_lab"] for p in patches])
+    corrected = np.array([p["corrected_lab"] for p in patches])
+    verdicts = {}
+    for name, limits in TOLERANCES.items():
+        errors = delta_E_CIE2000(reference, corrected,
+                                 unit_lightness_weight="S_L = 1" in limits["metric"])
+        stats = {"mean": float(errors.mean()), "p90": float(np.percentile(errors, 90)),
+                 "max": float(errors.max())}
+        verdicts[name] = {"tolerances": limits, "measured": stats,
+                          "pass": all(stats[key] <= value for key, value in limits.items()
+                                      if key != "metric")}
+    return verdicts
 
 
 def _report_png(path: Path, report: dict) -> None:
@@ -64,26 +74,55 @@ def _report_png(path: Path, report: dict) -> None:
     plt.close(fig)
 
 
-def calibrate_chart(image_path, profile_path, report_dir, corners, reference=None) -> dict:
-    """Fit and write the profile; returns the report (also ``report_dir/report.json``)."""
+def read_frames(dark, flat, resolution: str = "half", transfer=None) -> list:
+    """[dark, flat] images read like the captures (None where not given)."""
+    from capture_pipeline.colour.images import read_linear
+
+    return [None if path is None else read_linear(path, resolution, transfer)[0]
+            for path in (dark, flat)]
+
+
+def calibrate_chart(image_path, profile_path, report_dir, corners=None, reference=None,
+                    dark=None, flat=None, transfer=None) -> dict:
+    """Fit and write the profile; returns the report (also ``report_dir/report.json``).
+
+    ``corners`` (4, 2) in the half-resolution image's pixels, or None to detect the chart;
+    ``reference`` a CGATS/CSV path or a (24, 3) XYZ array (default: BabelColor Average spectra
+    under D50); ``dark``/``flat`` frame paths; ``transfer`` overrides a TIFF/PNG's curve.
+    """
     from capture_pipeline.colour.chart import sample_chart
     from capture_pipeline.colour.characterisation import fit_profile
-    from capture_pipeline.colour.raw import read_raw_binned
+    from capture_pipeline.colour.detection import detect_chart
+    from capture_pipeline.colour.images import dark_flat, read_camera_model, read_linear
+    from capture_pipeline.colour.reference import read_reference
     from capture_pipeline.colour.simulation import reference_xyz
     from lightsim.atomic import write_text_atomic
 
-    image, saturated = read_raw_binned(image_path)
+    image, saturated, info = read_linear(image_path, "half", transfer)
+    dark_frame, flat_frame = read_frames(dark, flat, "half", transfer)
+    image = dark_flat(image, dark_frame, flat_frame, (image_path, dark, flat))
+    detected = corners is None
+    if detected:
+        corners = detect_chart(image, str(image_path))
     values, flags = sample_chart(image, corners, saturated)
     if flags.any():
         raise ValueError(f"{image_path}: patches {list(np.nonzero(flags)[0] + 1)} are saturated;"
                          " expose less and shoot the chart again")
-    target = reference_xyz() if reference is None else np.asarray(reference)
+    if reference is None:
+        target, reference_name = reference_xyz(), "BabelColor Average spectra under D50"
+    elif isinstance(reference, (str, Path)):
+        target, reference_name = read_reference(reference), str(reference)
+    else:
+        target, reference_name = np.asarray(reference, dtype=np.float64), "given values"
     profile, report = fit_profile(values, target)
-    profile["camera_image"] = str(image_path)
-    chosen_errors = np.array([p["delta_e2000"] for p in report["patches"]])
-    report.update({"image": str(image_path), "corners": np.asarray(corners).tolist(),
-                   "reference": "ColorChecker N Ohta spectra under D50" if reference is None
-                   else "user file", "verdicts": _verdicts(chosen_errors)})
+    camera = read_camera_model(image_path)
+    profile.update({"camera_image": str(image_path), "camera": camera,
+                    "image_size": list(image.shape[1::-1]), "input": info,
+                    "dark": str(dark) if dark else None, "flat": str(flat) if flat else None})
+    report.update({"image": str(image_path), "camera": camera, "input": info,
+                   "corners": np.asarray(corners).tolist(),
+                   "corners_from": "detected (OpenCV mcc)" if detected else "--chart-corners",
+                   "reference": reference_name, "verdicts": _verdicts(report["patches"])})
     write_text_atomic(profile_path, json.dumps(profile, indent=2) + "\n")
     report_dir = Path(report_dir)
     report_dir.mkdir(parents=True, exist_ok=True)

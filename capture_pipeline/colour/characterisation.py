@@ -4,7 +4,9 @@ leave-one-out.
 The three phases of the reference workflow:
 
 1. linearisation from the neutral row: a per-channel monotone curve (a cubic in the signal,
-   through zero) fitted to the neutrals' reference luminance;
+   through zero) fitted to the neutrals' reference luminance, or none (RAW data are linear, and
+   a cubic through six neutrals that are not perfectly grey bends the other 18 patches: it costs
+   the Nikon 5100 0.16 CIEDE2000 out of sample), chosen by leave-one-out like the correction;
 2. white balance and exposure on the D4 neutral patch (``neutral 5 (.70 D)``): per-channel gains
    so that it reads its reference luminance in every channel;
 3. a colour correction to the chart's reference XYZ, among colour-science's methods — Cheung et
@@ -31,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["NEUTRAL_ROW", "D4_INDEX", "REFERENCE_WHITE_XY", "CORRECTION_MODELS",
-           "fit_linearisation", "fit_profile", "apply_profile", "delta_e2000"]
+           "LINEARISATIONS", "fit_linearisation", "fit_profile", "apply_profile", "delta_e2000"]
 
 NEUTRAL_ROW = slice(18, 24)
 """Indices of the neutral patches (white 9.5 ... black 2) in ColorChecker order."""
@@ -74,6 +76,14 @@ def fit_linearisation(neutral_rgb: np.ndarray, neutral_y: np.ndarray) -> np.ndar
     return coefficients
 
 
+def _identity(neutral_rgb: np.ndarray, neutral_y: np.ndarray) -> np.ndarray:
+    return np.array([[1.0, 0.0, 0.0]] * 3)
+
+
+LINEARISATIONS = {"none": _identity, "neutral-row cubic": fit_linearisation}
+"""Linearisation name -> ``fit(neutral_rgb (6, 3), neutral_y (6,)) -> (3, 3) coefficients``."""
+
+
 def _linearise(rgb: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
     x = np.asarray(rgb, dtype=np.float64)
     return x * coefficients[:, 0] + x**2 * coefficients[:, 1] + x**3 * coefficients[:, 2]
@@ -85,6 +95,23 @@ def _correct(rgb, training_rgb, training_xyz, model: dict):
     kwargs = {k: v for k, v in model.items() if k != "method"}
     return colour.characterisation.colour_correction(rgb, training_rgb, training_xyz,
                                                      method=model["method"], **kwargs)
+
+
+def _evaluate_models(balanced: np.ndarray, reference_xyz: np.ndarray) -> dict:
+    """Training statistics and leave-one-out mean CIEDE2000 of every correction model."""
+    models = {}
+    for name, model in CORRECTION_MODELS.items():
+        corrected = _correct(balanced, balanced, reference_xyz, model)
+        training = delta_e2000(corrected, reference_xyz)
+        loo = []
+        for k in range(24):
+            keep = np.arange(24) != k
+            predicted = _correct(balanced[k:k + 1], balanced[keep], reference_xyz[keep], model)
+            loo.append(float(delta_e2000(predicted, reference_xyz[k:k + 1])[0]))
+        models[name] = {"mean": float(training.mean()), "median": float(np.median(training)),
+                        "p95": float(np.percentile(training, 95)), "max": float(training.max()),
+                        "loo_mean": float(np.mean(loo))}
+    return models
 
 
 def fit_profile(chart_rgb: np.ndarray, reference_xyz: np.ndarray) -> tuple[dict, dict]:
@@ -103,8 +130,9 @@ def fit_profile(chart_rgb: np.ndarray, reference_xyz: np.ndarray) -> tuple[dict,
         JSON-ready: linearisation coefficients, white-balance gains, the chosen model and its
         training patches (the correction is re-fitted from them when applied).
     report : dict
-        Per model: training mean/median/p95/max CIEDE2000 and leave-one-out mean; per patch of
-        the chosen model: reference and corrected Lab and the difference.
+        Per model (after the chosen linearisation): training mean/median/p95/max CIEDE2000 and
+        leave-one-out mean; the best leave-one-out mean of each linearisation; per patch of the
+        chosen model: reference and corrected Lab and the difference.
     """
     import colour
 
@@ -112,23 +140,18 @@ def fit_profile(chart_rgb: np.ndarray, reference_xyz: np.ndarray) -> tuple[dict,
     reference_xyz = np.asarray(reference_xyz, dtype=np.float64)
     if chart_rgb.shape != (24, 3) or reference_xyz.shape != (24, 3):
         raise ValueError("a ColorChecker Classic has 24 patches: give (24, 3) arrays")
-    coefficients = fit_linearisation(chart_rgb[NEUTRAL_ROW], reference_xyz[NEUTRAL_ROW, 1])
-    linear = _linearise(chart_rgb, coefficients)
-    gains = reference_xyz[D4_INDEX, 1] / np.maximum(linear[D4_INDEX], 1e-12)
-    balanced = linear * gains
-    models = {}
-    for name, model in CORRECTION_MODELS.items():
-        corrected = _correct(balanced, balanced, reference_xyz, model)
-        training = delta_e2000(corrected, reference_xyz)
-        loo = []
-        for k in range(24):
-            keep = np.arange(24) != k
-            predicted = _correct(balanced[k:k + 1], balanced[keep], reference_xyz[keep], model)
-            loo.append(float(delta_e2000(predicted, reference_xyz[k:k + 1])[0]))
-        models[name] = {"mean": float(training.mean()), "median": float(np.median(training)),
-                        "p95": float(np.percentile(training, 95)), "max": float(training.max()),
-                        "loo_mean": float(np.mean(loo))}
-    chosen = min(models, key=lambda n: models[n]["loo_mean"])
+    candidates = {}
+    for linearisation, fit in LINEARISATIONS.items():
+        coefficients = fit(chart_rgb[NEUTRAL_ROW], reference_xyz[NEUTRAL_ROW, 1])
+        linear = _linearise(chart_rgb, coefficients)
+        gains = reference_xyz[D4_INDEX, 1] / np.maximum(linear[D4_INDEX], 1e-12)
+        candidates[linearisation] = (coefficients, gains, _evaluate_models(linear * gains,
+                                                                           reference_xyz))
+    linearisation, chosen = min(
+        ((lin, name) for lin, (_, _, models) in candidates.items() for name in models),
+        key=lambda pair: candidates[pair[0]][2][pair[1]]["loo_mean"])
+    coefficients, gains, models = candidates[linearisation]
+    balanced = _linearise(chart_rgb, coefficients) * gains
     corrected = _correct(balanced, balanced, reference_xyz, CORRECTION_MODELS[chosen])
     lab_reference = colour.XYZ_to_Lab(reference_xyz, REFERENCE_WHITE_XY)
     lab_corrected = colour.XYZ_to_Lab(corrected, REFERENCE_WHITE_XY)
@@ -136,11 +159,16 @@ def fit_profile(chart_rgb: np.ndarray, reference_xyz: np.ndarray) -> tuple[dict,
                 "corrected_lab": lab_corrected[k].tolist(),
                 "delta_e2000": float(delta_e2000(corrected[k], reference_xyz[k]))}
                for k in range(24)]
-    profile = {"linearisation": coefficients.tolist(), "white_balance_gains": gains.tolist(),
-               "model": chosen, "training_rgb": balanced.tolist(),
+    profile = {"linearisation": coefficients.tolist(), "linearisation_method": linearisation,
+               "white_balance_gains": gains.tolist(), "model": chosen,
+               "training_rgb": balanced.tolist(),
                "training_xyz": reference_xyz.tolist(), "reference_white_xy":
                REFERENCE_WHITE_XY.tolist()}
-    report = {"delta_e2000": models, "chosen": chosen, "patches": patches}
+    report = {"delta_e2000": models, "chosen": chosen, "linearisation": linearisation,
+              "loo_mean_by_linearisation": {
+                  lin: min(m["loo_mean"] for m in entry[2].values())
+                  for lin, entry in candidates.items()},
+              "patches": patches}
     return profile, report
 
 

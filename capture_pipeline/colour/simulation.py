@@ -2,14 +2,18 @@
 measured spectral sensitivities, with shot and read noise.
 
 Cameras: colour-science's NPL measurements of the Nikon 5100 and the Sigma SD Merrill, and the
-Canon EOS 5D Mark II of its rawtoaces datasets. Reflectances: the ColorChecker spectra of Ohta
-(colour-science ``ColorChecker N Ohta``). Illuminant: CIE LED-V2 (about 4080 K, Ra 96), the
-abacus's stand-in for the capture rig's 4000 K LEDs. Reference values: the same reflectances'
-XYZ under D50 (white Y = 1), the convention of published chart data.
+Canon EOS 5D Mark II of its rawtoaces datasets. Reflectances: BabelColor's average of measured
+ColorChecker Classic charts (colour-science ``BabelColor Average``, 380-730 nm, held constant
+beyond), the spectra behind colour-science's default ColorChecker reference values; with them
+the project's reference figures for the Nikon under an LED (0.54 / 0.73) are reproduced (Ohta's
+``ColorChecker N Ohta`` spectra are the other choice). Illuminant: CIE LED-V2 (about 4080 K,
+Ra 96, the abacus's stand-in for the capture rig's 4000 K LEDs) by default, or any other of
+colour-science's illuminants (LED-B3, about 4100 K, for the targets). Reference values: the
+same reflectances' XYZ under D50 (white Y = 1), the convention of published chart data.
 
 References
 ----------
-Ohta, N. (1997). The Basis of Color Reproduction Engineering (Japanese). Corona-sha.
+Pascale, D. (2006). RGB coordinates of the Macbeth ColorChecker. The BabelColor Company.
 CIE 015:2018 Colorimetry (LED-V2 and D50). doi:10.25039/TR.015.2018
 """
 
@@ -59,11 +63,11 @@ def _on_shape(sd) -> np.ndarray:
 
 
 @lru_cache(maxsize=1)
-def chart_reflectances() -> np.ndarray:
+def chart_reflectances(chart: str = "BabelColor Average") -> np.ndarray:
     """(24, 81) ColorChecker reflectances, ColorChecker order."""
     import colour
 
-    chart = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
+    chart = colour.SDS_COLOURCHECKERS[chart]
     return np.stack([_on_shape(sd) for sd in chart.values()])
 
 
