@@ -7,7 +7,12 @@ model (Queau et al. 2018, plane prior: one pass, as the first iteration of the t
 Only the solvers are timed; frame synthesis is excluded. Each method runs in its own process
 so that its peak RSS is its own.
 
+A second part measures the whole command on files: 32 frames (default 2048 x 2048) are written
+as 16-bit PNGs in a temporary folder and ``lightsim capture ps --memory`` solves them by bands;
+the child's peak RSS is compared with the budget and the normals with the truth.
+
     .venv/bin/python benchmarks/ps.py [--size 11656x8742] [--tile 512]
+                                      [--files-size 2048x2048] [--memory 1GB]
 """
 
 from __future__ import annotations
@@ -60,11 +65,84 @@ print(json.dumps({"method": method, "megapixels": w * h / 1e6, "seconds": second
 """
 
 
+def _write_frames(folder: Path, w: int, h: int) -> None:
+    """The synthetic capture (same surface and LEDs as the solver benchmark) as 16-bit PNGs
+    with a rig manifest; written band by band."""
+    import math
+
+    import cv2
+    import numpy as np
+
+    pitch = 500.0 / w
+    leds = np.array([[1000 * math.cos(math.radians(e)) * math.cos(2 * math.pi * k / 16),
+                      1000 * math.cos(math.radians(e)) * math.sin(2 * math.pi * k / 16),
+                      1000 * math.sin(math.radians(e))] for e in (15, 45) for k in range(16)])
+    frames = np.zeros((32, h, w, 3), np.uint16)
+    for top in range(0, h, 256):
+        ii, jj = np.mgrid[top:min(top + 256, h), 0:w].astype(float)
+        x, y = (jj + 0.5 - w / 2) * pitch, (h / 2 - ii - 0.5) * pitch
+        gx, gy = 0.15 * np.cos(x / 4) * np.cos(y / 5), -0.12 * np.sin(x / 4) * np.sin(y / 5)
+        n = np.stack([-gx, -gy, np.ones_like(gx)], -1)
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        to_led = leds[:, None, None, :] - np.stack([x, y, np.zeros_like(x)], -1)[None]
+        r = np.linalg.norm(to_led, axis=-1)
+        shade = np.clip(np.einsum("khwj,hwj->khw", to_led / r[..., None], n), 0, None) / r**2
+        frames[:, top:top + 256] = np.round(shade[..., None] * 1.8e6 * np.array([0.5, 0.4, 0.3])
+                                            * 65535 / 1000.0).clip(0, 65535)
+    names = []
+    for k in range(32):
+        names.append(f"{k:02d}.png")
+        cv2.imwrite(str(folder / names[-1]), frames[k][..., ::-1])
+    manifest = {"camera": {"pixel_size_mm": pitch}, "plane_z_mm": 0.0,
+                "images": [{"file": name, "leds": [{"position_mm": led.tolist()}]}
+                           for name, led in zip(names, leds)]}
+    (folder / "rig.json").write_text(json.dumps(manifest))
+
+
+def _files_benchmark(size: str, memory: str) -> None:
+    import tempfile
+    import time
+
+    w, h = (int(v) for v in size.lower().split("x"))
+    with tempfile.TemporaryDirectory() as folder:
+        folder = Path(folder)
+        # In a child: Linux keeps a process's peak RSS across fork and exec, so the frames
+        # must not pass through the process that launches the measured runs.
+        subprocess.run([sys.executable, __file__, "--write-frames", str(folder), size],
+                       check=True, env=dict(os.environ, PYTHONPATH=str(ROOT)))
+        for method in ("ls", "near"):
+            t0 = time.perf_counter()
+            run = subprocess.run([sys.executable, "-m", "lightsim.cli", "capture", "ps",
+                                  str(folder / "rig.json"), "--out", str(folder / method),
+                                  "--method", method, "--memory", memory, "--force"],
+                                 capture_output=True, text=True,
+                                 env=dict(os.environ, PYTHONPATH=str(ROOT)))
+            seconds = time.perf_counter() - t0
+            if run.returncode:
+                sys.stderr.write(run.stderr)
+                raise SystemExit(run.returncode)
+            report = json.loads((folder / method / "report.json").read_text())
+            print(json.dumps({"files": f"32 x {w}x{h} 16-bit PNG", "method": method,
+                              "route": report["route"], "bands": report["bands"],
+                              "memory_budget": memory,
+                              "peak_rss_gib": round(report["peak_rss_mib"] / 1024, 3),
+                              "seconds_end_to_end": round(seconds, 1),
+                              "megapixels_per_second": round(w * h / 1e6 / seconds, 3)}))
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="11656x8742", help="frame size WxH")
     parser.add_argument("--tile", type=int, default=512, help="tile edge in pixels")
-    args = parser.parse_args(argv)
+    parser.add_argument("--files-size", default="2048x2048",
+                        help="frame size of the end-to-end run on PNG files")
+    parser.add_argument("--memory", default="1GB", help="its --memory budget")
+    parser.add_argument("--write-frames", metavar="FOLDER", help=argparse.SUPPRESS)
+    args, rest = parser.parse_known_args(argv)
+    if args.write_frames:
+        w, h = (int(v) for v in rest[0].lower().split("x"))
+        _write_frames(Path(args.write_frames), w, h)
+        return 0
     w, h = (int(v) for v in args.size.lower().split("x"))
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     results = []
@@ -78,6 +156,7 @@ def main(argv=None) -> int:
         print(json.dumps(results[-1]))
     ratio = results[0]["megapixels_per_second"] / results[1]["megapixels_per_second"]
     print(f"least squares / nearby throughput: {ratio:.2f}x")
+    _files_benchmark(args.files_size, args.memory)
     return 0
 
 

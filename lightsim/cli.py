@@ -253,9 +253,14 @@ def _cmd_capture_ps(args) -> int:
 
     try:
         report = run_photometric_stereo(args.dataset, args.out, args.method, args.force,
-                                        args.flat, args.flat_mode, args.ior)
+                                        args.flat, args.flat_mode, args.ior, args.memory,
+                                        progress=sys.stderr.isatty())
     except (ValueError, FileExistsError) as error:
         raise SceneError(str(error)) from None
+    except KeyboardInterrupt:
+        print(f"interrupted: finished bands are kept in {args.out}/.tiles; run the same "
+              "command again to resume", file=sys.stderr)
+        return 130
     print(f"{args.out}: {report['method']} on {report['images']} images, {report['pixels']} "
           f"pixels, mean residual {report['mean_residual']:.4g}")
     return 0
@@ -433,6 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--ior", type=float, default=1.55,
                     help="varnish refractive index for the GGX lobe fit of --method near "
                          "(1.55 oil on wood, 1.45 oil on canvas)")
+    ps.add_argument("--memory", default="6GB",
+                    help="peak memory budget (6GB); larger captures are solved by bands of "
+                         "rows and resume after an interruption")
     ps.add_argument("--force", action="store_true")
     ps.set_defaults(func=_cmd_capture_ps)
     calibrate = capture.add_parser("calibrate-lights", help="light directions from a chrome "

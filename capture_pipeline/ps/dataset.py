@@ -7,13 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_diligent", "read_flat_frames", "read_images"]
+__all__ = ["diligent_layout", "read_diligent", "read_flat_frames", "read_images", "read_mask"]
 
 
-def read_diligent(folder) -> dict:
-    """``{"images": (k, H, W, 3) float64, "lights": (k, 3), "mask": (H, W) bool, "names"}``."""
-    import cv2
-
+def diligent_layout(folder) -> dict:
+    """The dataset without its images: ``names``, ``folder``, unit ``lights`` (k, 3),
+    ``intensities`` (k, 3) and ``mask_path`` (None when there is no mask.png)."""
     folder = Path(folder)
     for name in ("filenames.txt", "light_directions.txt", "light_intensities.txt"):
         if not (folder / name).is_file():
@@ -24,13 +23,34 @@ def read_diligent(folder) -> dict:
     if not len(names) == len(lights) == len(intensities):
         raise ValueError(f"{folder}: {len(names)} images, {len(lights)} directions and "
                          f"{len(intensities)} intensities; they must match")
-    images = read_images(folder, names)
-    stack = images / intensities[:, None, None, :]
     mask_path = folder / "mask.png"
-    mask = (cv2.imread(str(mask_path), cv2.IMREAD_GRAYSCALE) > 0) if mask_path.is_file() else \
-        np.ones(stack.shape[1:3], bool)
-    return {"images": stack, "lights": lights / np.linalg.norm(lights, axis=1, keepdims=True),
-            "intensities": intensities, "mask": mask, "names": names}
+    return {"names": names, "folder": folder, "intensities": intensities,
+            "lights": lights / np.linalg.norm(lights, axis=1, keepdims=True),
+            "mask_path": mask_path if mask_path.is_file() else None}
+
+
+def read_mask(path, shape) -> np.ndarray:
+    """(H, W) bool mask from an image file (non-zero = inside), or all True for None."""
+    import cv2
+
+    if path is None:
+        return np.ones(shape, bool)
+    mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if mask is None:
+        raise ValueError(f"{path}: not a readable mask image")
+    if mask.shape != tuple(shape):
+        raise ValueError(f"{path}: the mask is {mask.shape[1]}x{mask.shape[0]}, the images "
+                         f"{shape[1]}x{shape[0]}")
+    return mask > 0
+
+
+def read_diligent(folder) -> dict:
+    """``{"images": (k, H, W, 3) float64, "lights": (k, 3), "mask": (H, W) bool, "names"}``."""
+    layout = diligent_layout(folder)
+    images = read_images(layout["folder"], layout["names"])
+    stack = images / layout["intensities"][:, None, None, :]
+    return {"images": stack, "lights": layout["lights"], "intensities": layout["intensities"],
+            "mask": read_mask(layout["mask_path"], stack.shape[1:3]), "names": layout["names"]}
 
 
 def read_flat_frames(folder, dataset: dict) -> np.ndarray:

@@ -17,8 +17,20 @@ LOBE_ALTERNATIONS = 3
 """Lobe fit / highlight removal / nearby re-estimation rounds of ``--method near``."""
 
 
+def _frame_count_and_size(layout: dict) -> tuple[int, int, int]:
+    import pyvips
+
+    first = Path(layout["folder"]) / layout["names"][0]
+    try:
+        header = pyvips.Image.new_from_file(str(first))
+    except pyvips.Error as error:
+        raise ValueError(f"{first}: not a readable image ({str(error).strip()})") from None
+    return len(layout["names"]), header.width, header.height
+
+
 def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = False,
-                           flat=None, flat_mode: str = "radiometric", ior: float = 1.55) -> dict:
+                           flat=None, flat_mode: str = "radiometric", ior: float = 1.55,
+                           memory="6GB", progress: bool = False) -> dict:
     """Estimate and write ``albedo.exr``, ``normal.exr``, ``normal.png`` (16-bit, n = v/65535*2-1),
     ``mask.png``, ``residual.exr`` (per-pixel RMS re-rendering error) and ``report.json``.
 
@@ -28,7 +40,11 @@ def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = F
     :mod:`capture_pipeline.ps.flatfield`): ``flat_mode`` "radiometric" divides the images by
     them, "bias" removes the normal-bias field measured on them. With "near", a GGX lobe of a
     varnish of index ``ior`` is fitted too (:mod:`.specular`): ``roughness.exr`` and
-    ``specular.exr`` (the reflection map: observed minus Lambertian, mean over the images)."""
+    ``specular.exr`` (the reflection map: observed minus Lambertian, mean over the images).
+
+    When all frames at once would exceed ``memory`` (bytes, or "6GB"), the frames are
+    streamed and solved by bands of rows with resume (:mod:`.tiled`); that route has no
+    specular lobe and, for "near", no surface refinement."""
     from capture_pipeline.imageio import write_exr, write_png
     from capture_pipeline.ps import estimate_normals
     from capture_pipeline.ps.dataset import read_diligent, read_flat_frames
@@ -46,6 +62,18 @@ def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = F
     if method == "near" and not is_manifest:
         raise ValueError(f"{dataset}: --method near needs a rig manifest (.json/.yaml) with LED "
                          "positions; a DiLiGenT folder has distant lights only")
+    from capture_pipeline.ps import tiled
+    from capture_pipeline.ps.dataset import diligent_layout
+    from capture_pipeline.ps.manifest import manifest_layout
+
+    budget = tiled.parse_memory(memory)
+    layout = manifest_layout(dataset) if is_manifest else diligent_layout(dataset)
+    k, width, height = _frame_count_and_size(layout)
+    if tiled.needs_tiles(budget, k, width, height, flats=flat is not None):
+        if method not in ("ls", "robust", "near"):
+            raise ValueError(f"unknown photometric-stereo method {method!r}")
+        return tiled.run_tiled({**layout, "layout": layout}, out, method, budget, flat,
+                               flat_mode, force, progress)
     data = read_manifest(dataset) if is_manifest else read_diligent(dataset)
     images, lights, mask = data["images"], data["lights"], data["mask"]
     flats = None if flat is None else read_flat_frames(flat, data)
@@ -109,6 +137,7 @@ def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = F
               "shadowed_observations": shadowed,
               "saturated_pixels": int((saturated & mask).sum()),
               "mean_residual": float(residual[mask].mean()), "seconds": round(seconds, 3),
+              "route": "in memory", "memory_budget_gib": round(budget / 2**30, 3),
               "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report

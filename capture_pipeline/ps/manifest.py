@@ -24,23 +24,16 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_manifest", "MANIFEST_SUFFIXES"]
+__all__ = ["MANIFEST_SUFFIXES", "manifest_layout", "nearby_geometry", "read_manifest"]
 
 MANIFEST_SUFFIXES = (".json", ".yaml", ".yml")
 
 
-def read_manifest(path) -> dict:
-    """The :func:`capture_pipeline.ps.dataset.read_diligent` dictionary plus ``"nearby"``.
-
-    ``"lights"`` are the distant-light approximation (plane centre to each image's LED
-    centroid) and ``"images"`` are divided by each image's summed LED intensity, so that the
-    distant-light methods run on a manifest too; ``"nearby"`` keeps the raw images and the
-    LED geometry for :func:`capture_pipeline.ps.nearby.estimate_nearby`.
-    """
-    import cv2
-
-    from capture_pipeline.ps.dataset import read_images
-
+def manifest_layout(path) -> dict:
+    """The manifest without its images: ``names``, ``folder``, the LEDs (``positions_mm``,
+    ``owner``, ``directions``, ``anisotropy``, ``rgb``), ``camera``, ``plane_z_mm``,
+    ``intensities`` (k, 3: each image's summed LED intensity), distant-light ``lights`` and
+    ``mask_path``."""
     import yaml
 
     path = Path(path)
@@ -68,34 +61,60 @@ def read_manifest(path) -> dict:
             axes.append(led.get("direction", [0.0, 0.0, -1.0]))
             mu.append(led.get("mu", 0.0) if "direction" in led else 0.0)
             rgb.append(led.get("intensity", [1.0, 1.0, 1.0]))
-    raw = read_images(path.parent, names)
-    k, h, w, _ = raw.shape
+    k = len(names)
     if k < 3:
         raise ValueError(f"{path}: {k} images; photometric stereo needs at least three lights")
     positions, owner, rgb = np.array(positions, float), np.array(owner), np.array(rgb, float)
     plane_z = float(manifest["plane_z_mm"])
-    pixel_x, pixel_y, pixel_size = _pixel_coordinates(manifest["camera"], h, w, plane_z, path)
-    if "pixel_size_mm" in manifest["camera"]:
-        view = np.array([0.0, 0.0, 1.0])
-    else:                                   # towards the pinhole at the origin
-        view = -np.stack([pixel_x, pixel_y, np.full_like(pixel_x, plane_z)], axis=2)
-        view /= np.linalg.norm(view, axis=2, keepdims=True)
     totals = np.zeros((k, 3))
     np.add.at(totals, owner, rgb)
     centroids = np.zeros((k, 3))
     np.add.at(centroids, owner, positions)
     centroids /= np.bincount(owner, minlength=k)[:, None]
     lights = centroids - [0.0, 0.0, plane_z]
-    mask_path = path.parent / manifest["mask"] if "mask" in manifest else None
-    mask = np.ones((h, w), bool) if mask_path is None else \
-        cv2.imread(str(mask_path), cv2.IMREAD_GRAYSCALE) > 0
-    return {"images": raw / totals[:, None, None, :],
+    return {"names": names, "folder": path.parent, "positions_mm": positions, "owner": owner,
+            "directions": np.array(axes, float), "anisotropy": np.array(mu, float), "rgb": rgb,
+            "camera": manifest["camera"], "plane_z_mm": plane_z, "intensities": totals,
             "lights": lights / np.linalg.norm(lights, axis=1, keepdims=True),
-            "intensities": totals, "mask": mask, "names": names,
-            "nearby": {"images": raw, "positions_mm": positions, "owner": owner,
-                       "directions": np.array(axes, float), "anisotropy": np.array(mu, float),
-                       "rgb": rgb, "pixel_x_mm": pixel_x, "pixel_y_mm": pixel_y,
-                       "pixel_size_mm": pixel_size, "plane_z_mm": plane_z, "view": view}}
+            "mask_path": path.parent / manifest["mask"] if "mask" in manifest else None,
+            "path": path}
+
+
+def nearby_geometry(layout: dict, h: int, w: int, rows: slice = slice(None)) -> dict:
+    """The ``"nearby"`` entries (without images) for image rows ``rows`` of an H x W frame."""
+    pixel_x, pixel_y, pixel_size = _pixel_coordinates(layout["camera"], h, w,
+                                                      layout["plane_z_mm"], layout["path"])
+    pixel_x, pixel_y = pixel_x[rows], pixel_y[rows]
+    if "pixel_size_mm" in layout["camera"]:
+        view = np.array([0.0, 0.0, 1.0])
+    else:                                   # towards the pinhole at the origin
+        view = -np.stack([pixel_x, pixel_y, np.full_like(pixel_x, layout["plane_z_mm"])],
+                         axis=2)
+        view /= np.linalg.norm(view, axis=2, keepdims=True)
+    return {key: layout[key] for key in ("positions_mm", "owner", "directions", "anisotropy",
+                                         "rgb", "plane_z_mm")} | {
+        "pixel_x_mm": pixel_x, "pixel_y_mm": pixel_y, "pixel_size_mm": pixel_size,
+        "view": view}
+
+
+def read_manifest(path) -> dict:
+    """The :func:`capture_pipeline.ps.dataset.read_diligent` dictionary plus ``"nearby"``.
+
+    ``"lights"`` are the distant-light approximation (plane centre to each image's LED
+    centroid) and ``"images"`` are divided by each image's summed LED intensity, so that the
+    distant-light methods run on a manifest too; ``"nearby"`` keeps the raw images and the
+    LED geometry for :func:`capture_pipeline.ps.nearby.estimate_nearby`.
+    """
+    from capture_pipeline.ps.dataset import read_images, read_mask
+
+    layout = manifest_layout(path)
+    raw = read_images(layout["folder"], layout["names"])
+    k, h, w, _ = raw.shape
+    totals = layout["intensities"]
+    return {"images": raw / totals[:, None, None, :], "lights": layout["lights"],
+            "intensities": totals, "mask": read_mask(layout["mask_path"], (h, w)),
+            "names": layout["names"],
+            "nearby": {**nearby_geometry(layout, h, w), "images": raw}}
 
 
 def _pixel_coordinates(camera: dict, h: int, w: int, plane_z: float, path: Path):
@@ -110,5 +129,6 @@ def _pixel_coordinates(camera: dict, h: int, w: int, plane_z: float, path: Path)
     else:
         raise ValueError(f"{path}: camera needs 'pixel_size_mm' (orthographic) or 'focal_mm' "
                          "and 'pixel_pitch_mm' (pinhole)")
-    jj, ii = np.meshgrid(np.arange(w), np.arange(h))
-    return (jj + 0.5 - w / 2) * size, (h / 2 - ii - 0.5) * size, size
+    x = (np.arange(w) + 0.5 - w / 2) * size
+    y = (h / 2 - np.arange(h) - 0.5) * size
+    return np.broadcast_to(x, (h, w)), np.broadcast_to(y[:, None], (h, w)), size

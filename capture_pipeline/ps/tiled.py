@@ -1,0 +1,328 @@
+"""Photometric stereo of frames too large for memory: bands of rows, a memory budget, resume.
+
+Thirty-two 100-megapixel RGB frames are ~19.5 GB as 16-bit pixels, ~80 GB as float64: they are
+never held whole. Every frame is streamed top to bottom through libvips (sequential access, so
+a PNG or TIFF is decoded once, band by band) and each band of rows is solved with the same
+per-pixel estimators as the in-memory route:
+
+* ``ls`` and ``robust`` (distant lights), with radiometric flat-field correction (the flat
+  frames' means over the whole frame are measured in a first streaming pass) or the
+  systematic-normal (bias) correction, both per pixel;
+* ``near`` (nearby LEDs) with the plane prior, i.e. the first iteration of
+  :func:`capture_pipeline.ps.nearby.estimate_nearby`: surface refinement by integration and the
+  specular-lobe fit need the whole map and stay with the in-memory route.
+
+Finished bands are saved in ``OUT/.tiles/`` (one ``.npz`` each, written atomically) with the
+run's parameters; a rerun with the same parameters solves only the missing bands, so an
+interrupted 30-minute job loses at most one band. When every band is done the maps are
+assembled (float32, 28 bytes per pixel) and written as by the in-memory route, and the
+``.tiles`` folder is removed.
+
+The band height is the largest multiple of 16 rows that keeps the estimated working set — eight
+float64 values per image, channel and pixel of the band, plus the assembled maps — inside the
+``--memory`` budget.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import resource
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["BAND_ALIGN", "BYTES_PER_SAMPLE", "parse_memory", "band_rows", "needs_tiles", "run_tiled"]
+
+BYTES_PER_SAMPLE = 8 * 8
+"""Working bytes per image, channel and pixel of a band: eight float64 copies. Measured on the
+DiLiGenT ball in bands of 64 rows: 35 bytes (least squares and robust); the margin covers the
+nearby-LED irradiance vectors."""
+
+BAND_ALIGN = 16
+"""Band heights are multiples of this many rows (libvips decodes PNG in 16-line strips and
+reads them strictly in order)."""
+
+_OUTPUT_BYTES_PER_PIXEL = 4 * 7 + 1
+"""Assembled maps: albedo (3) + normals (3) + residual (1) float32, and the mask."""
+
+_BASELINE_BYTES = 256 * 2**20
+"""Interpreter, numpy, OpenCV, libvips and OpenEXR before any pixel is read (measured 53 MiB;
+the CLI imports more)."""
+
+
+def parse_memory(text) -> int:
+    """Bytes of ``"6GB"``, ``"512MB"``, ``"6GiB"`` or a plain number of bytes."""
+    if isinstance(text, (int, float)):
+        return int(text)
+    value = str(text).strip().upper().replace("IB", "B")
+    for suffix, factor in (("TB", 2**40), ("GB", 2**30), ("MB", 2**20), ("KB", 2**10),
+                           ("B", 1)):
+        if value.endswith(suffix):
+            try:
+                return int(float(value[:-len(suffix)]) * factor)
+            except ValueError:
+                break
+    try:
+        return int(float(value))
+    except ValueError:
+        raise ValueError(f"--memory {text!r}: give a size such as 6GB or 512MB") from None
+
+
+def band_rows(budget: int, k: int, width: int, height: int, flats: bool = False) -> int:
+    """Rows per band that keep the estimated peak within ``budget`` bytes.
+
+    Raises
+    ------
+    ValueError
+        Not even one row fits: the message says how much memory a row needs.
+    """
+    fixed = _BASELINE_BYTES + _OUTPUT_BYTES_PER_PIXEL * width * height
+    per_row = BYTES_PER_SAMPLE * k * 3 * width * (2 if flats else 1)
+    rows = (budget - fixed) // per_row // BAND_ALIGN * BAND_ALIGN
+    if rows < 1:
+        raise ValueError(f"--memory {budget / 2**30:.2f} GiB is too small for {k} frames of "
+                         f"{width}x{height}: give at least "
+                         f"{(fixed + BAND_ALIGN * per_row) / 2**30:.2f} GiB")
+    return int(min(rows, height))
+
+
+def needs_tiles(budget: int, k: int, width: int, height: int, flats: bool = False) -> bool:
+    """Whether the in-memory route (all frames at once) would exceed the budget."""
+    whole = _BASELINE_BYTES + BYTES_PER_SAMPLE * k * 3 * width * height * (2 if flats else 1)
+    return whole > budget
+
+
+class _Frames:
+    """Frames streamed by bands of rows (libvips, sequential access), linear RGB in [0, 1]."""
+
+    def __init__(self, folder: Path, names):
+        import pyvips
+
+        self.paths = [Path(folder) / name for name in names]
+        self.images = []
+        for path in self.paths:
+            # TIFF strips and tiles are read where asked; other formats (PNG) decode top to
+            # bottom, so bands are whole multiples of libvips' 16-line strips (BAND_ALIGN).
+            access = "random" if path.suffix.lower() in (".tif", ".tiff") else "sequential"
+            try:
+                image = pyvips.Image.new_from_file(str(path), access=access)
+            except pyvips.Error as error:
+                raise ValueError(f"{path}: not a readable image ({str(error).strip()})") \
+                    from None
+            if self.images and (image.width, image.height) != self.size:
+                raise ValueError(f"{path}: {image.width}x{image.height} differs from the "
+                                 f"first image ({self.size[0]}x{self.size[1]})")
+            self.images.append(image)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        return self.images[0].width, self.images[0].height
+
+    def band(self, top: int, rows: int) -> np.ndarray:
+        """(k, rows, W, 3) float64."""
+        out = []
+        for path, image in zip(self.paths, self.images):
+            pixels = image.crop(0, top, image.width, rows).numpy()
+            if pixels.ndim == 2:
+                pixels = pixels[..., None]
+            scale = 65535.0 if pixels.dtype == np.uint16 else 255.0
+            if pixels.dtype not in (np.uint8, np.uint16):
+                raise ValueError(f"{path}: {pixels.dtype} samples; give 8- or 16-bit images")
+            pixels = pixels[..., :3] if pixels.shape[2] >= 3 else np.repeat(pixels[..., :1], 3, 2)
+            out.append(pixels.astype(np.float64) / scale)
+        return np.stack(out)
+
+
+def _flat_means(folder: Path, names, size, progress) -> np.ndarray:
+    """(k, 1, 1, 3) mean of every flat frame over the whole field (one streaming pass)."""
+    frames = _Frames(folder, names)
+    if frames.size != size:
+        raise ValueError(f"{folder}: flat frames are {frames.size[0]}x{frames.size[1]}, the "
+                         f"images {size[0]}x{size[1]}")
+    w, h = size
+    total = np.zeros((len(names), 3))
+    for top in range(0, h, 16 * BAND_ALIGN):
+        total += frames.band(top, min(16 * BAND_ALIGN, h - top)).sum(axis=(1, 2))
+        progress()
+    return (total / (w * h))[:, None, None, :]
+
+
+def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat_means):
+    """Normals, albedo and residual of one band with the in-memory route's estimators."""
+    from capture_pipeline.ps import estimate_normals
+    from capture_pipeline.ps.flatfield import rotate_by_bias
+    from capture_pipeline.ps.manifest import nearby_geometry
+    from capture_pipeline.ps.nearby import estimate_nearby, irradiance_vectors
+    from capture_pipeline.ps.woodham import albedo_per_channel
+
+    divided = images / source["intensities"][:, None, None, :]
+    if method == "near":
+        w, h = source["size"]
+        nearby = nearby_geometry(source["layout"], h, w, rows)
+        geometry = dict(directions=nearby["directions"], anisotropy=nearby["anisotropy"])
+        normals, _, height = estimate_nearby(
+            images.mean(axis=3), nearby["positions_mm"], nearby["pixel_x_mm"],
+            nearby["pixel_y_mm"], nearby["pixel_size_mm"], nearby["plane_z_mm"],
+            intensities=nearby["rgb"].mean(axis=1), mask=mask, owner=nearby["owner"],
+            iterations=1, **geometry)
+        points = np.stack([nearby["pixel_x_mm"], nearby["pixel_y_mm"], height], axis=2)
+        vectors = np.stack([irradiance_vectors(points, nearby["positions_mm"], nearby["owner"],
+                                               len(images), intensities=nearby["rgb"][:, c],
+                                               **geometry) for c in range(3)])
+        albedo = np.stack([albedo_per_channel(images[..., c:c + 1], vectors[c],
+                                              np.nan_to_num(normals))[..., 0]
+                           for c in range(3)], axis=2)
+        observed = images
+    else:
+        observed = divided
+        if flats is not None and flat_mode == "radiometric":
+            observed = divided * flat_means / flats     # the light intensities cancel
+        normals, albedo = estimate_normals(observed, source["lights"], mask, method)
+        if flats is not None and flat_mode == "bias":
+            flat_normals, _ = estimate_normals(flats / source["intensities"][:, None, None, :],
+                                               source["lights"], None, method)
+            normals = np.where(mask[..., None], rotate_by_bias(np.nan_to_num(normals),
+                                                               np.nan_to_num(flat_normals)),
+                               np.nan)
+    albedo = np.where(mask[..., None], albedo, np.nan)
+    filled = np.nan_to_num(normals)
+    if method == "near":
+        shading = np.einsum("ckhwj,hwj->khwc", vectors, filled)
+    else:   # one light vector per image for every channel: a (k, 3) x (3, H*W) product
+        shading = (source["lights"] @ filled.reshape(-1, 3).T).reshape(
+            (len(images),) + filled.shape[:2])[..., None]
+    np.maximum(shading, 0.0, out=shading)
+    error = shading * np.nan_to_num(albedo)[None]
+    error -= observed
+    residual = np.sqrt(np.mean(np.square(error, out=error), axis=(0, 3)))
+    return {"normals": normals.astype(np.float32), "albedo": albedo.astype(np.float32),
+            "residual": np.where(mask, residual, 0.0).astype(np.float32),
+            "shadowed": int(((shading[..., 0] <= 0) & mask[None]).sum()),
+            "saturated": int((((images >= 0.999).any(axis=3)).any(axis=0) & mask).sum())}
+
+
+def _save_band(path: Path, result: dict) -> None:
+    from lightsim.atomic import atomic_path
+
+    with atomic_path(path, suffix=".npz") as tmp:
+        with open(tmp, "wb") as handle:
+            np.savez(handle, **{k: np.asarray(v) for k, v in result.items()})
+
+
+def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
+              flat_mode: str = "radiometric", force: bool = False, progress: bool = False,
+              stop_after: int | None = None) -> dict:
+    """Solve ``source`` band by band into ``out_dir`` (see the module docstring).
+
+    Parameters
+    ----------
+    source : dict
+        ``diligent_layout`` or ``manifest_layout`` output (``"layout"`` kept for "near").
+    budget : int
+        Peak memory budget, bytes.
+    stop_after : int, optional
+        Stop (raising ``KeyboardInterrupt``) after solving this many bands: how the tests
+        interrupt a run.
+    """
+    from rich.progress import Progress
+
+    from capture_pipeline.imageio import write_exr, write_png
+    from capture_pipeline.ps.dataset import read_mask
+    from lightsim.atomic import write_text_atomic
+
+    out = Path(out_dir)
+    frames = _Frames(source["folder"], source["names"])
+    w, h = frames.size
+    k = len(source["names"])
+    source = {**source, "size": (w, h)}
+    flat_names = None
+    if flat is not None:
+        if method == "near":
+            raise ValueError("flat frames with --method near need the whole map (the LED "
+                             "model's gain is normalised over it): raise --memory")
+        flat_names = (Path(flat) / "filenames.txt").read_text().split() \
+            if (Path(flat) / "filenames.txt").is_file() else None
+        if flat_names is None or len(flat_names) != k:
+            raise ValueError(f"{flat}: needs filenames.txt listing one flat frame per light "
+                             f"({k})")
+    rows = band_rows(budget, k, w, h, flats=flat is not None)
+    tops = list(range(0, h, rows))
+    parameters = {"dataset": [str(p) for p in frames.paths], "method": method,
+                  "flat": str(flat) if flat else None, "flat_mode": flat_mode,
+                  "rows": rows, "size": [w, h]}
+    key = hashlib.sha256(json.dumps(parameters, sort_keys=True).encode()).hexdigest()[:16]
+    tiles = out / ".tiles"
+    if force and tiles.exists():
+        shutil.rmtree(tiles)
+    tiles.mkdir(parents=True, exist_ok=True)
+    recorded = tiles / "parameters.json"
+    if recorded.exists() and json.loads(recorded.read_text()).get("key") != key:
+        raise ValueError(f"{tiles}: unfinished tiles of a different run (method, flat frames, "
+                         "band height or inputs); pass --force to start again")
+    write_text_atomic(recorded, json.dumps({"key": key, **parameters}, indent=2) + "\n")
+    mask = read_mask(source.get("mask_path"), (h, w))
+    flat_frames = None if flat is None else _Frames(flat, flat_names)
+    t0 = time.perf_counter()
+    resumed = solved = 0
+    with Progress(disable=not progress, transient=True) as bar:
+        flat_means = None
+        if flat is not None and flat_mode == "radiometric":
+            task = bar.add_task("flat-frame means", total=len(range(0, h, 16 * BAND_ALIGN)))
+            flat_means = _flat_means(Path(flat), flat_names, (w, h),
+                                     lambda: bar.advance(task))
+        task = bar.add_task(f"{method}: {len(tops)} bands of {rows} rows", total=len(tops))
+        for top in tops:
+            count = min(rows, h - top)
+            path = tiles / f"band_{top:06d}.npz"
+            if path.exists():
+                resumed += 1
+                bar.advance(task)
+                continue
+            images = frames.band(top, count)
+            flats = None if flat_frames is None else flat_frames.band(top, count)
+            finite = np.isfinite(images).all(axis=(0, 3))
+            band_mask = mask[top:top + count] & finite
+            _save_band(path, _solve_band(source, images, flats, band_mask,
+                                         slice(top, top + count), method, flat_mode,
+                                         flat_means))
+            solved += 1
+            bar.advance(task)
+            if stop_after is not None and solved >= stop_after:
+                raise KeyboardInterrupt(f"stopped after {solved} bands")
+    seconds = time.perf_counter() - t0
+    normals = np.empty((h, w, 3), np.float32)
+    albedo = np.empty((h, w, 3), np.float32)
+    residual = np.empty((h, w), np.float32)
+    shadowed = saturated = 0
+    for top in tops:
+        with np.load(tiles / f"band_{top:06d}.npz") as band:
+            count = band["residual"].shape[0]
+            normals[top:top + count] = band["normals"]
+            albedo[top:top + count] = band["albedo"]
+            residual[top:top + count] = band["residual"]
+            shadowed += int(band["shadowed"])
+            saturated += int(band["saturated"])
+    mask &= np.isfinite(normals).all(axis=2)
+    write_exr(out / "albedo.exr", {"R": albedo[..., 0], "G": albedo[..., 1], "B": albedo[..., 2]})
+    write_exr(out / "normal.exr", {"nx": normals[..., 0], "ny": normals[..., 1],
+                                    "nz": normals[..., 2]})
+    write_png(out / "normal.png",
+              np.round((np.nan_to_num(normals, nan=0.0) + 1) / 2 * 65535).astype(np.uint16))
+    write_png(out / "mask.png", (mask * 255).astype(np.uint8))
+    write_exr(out / "residual.exr", {"Y": residual})
+    report = {"dataset": str(source.get("path", source["folder"])), "method": method,
+              "route": "tiled", "images": k,
+              "flat_field": None if flat is None else {"frames": str(flat), "mode": flat_mode},
+              "specular_lobe": None,
+              "memory_budget_gib": round(budget / 2**30, 3), "band_rows": rows,
+              "bands": len(tops), "bands_resumed": resumed,
+              "light_directions": source["lights"].tolist(), "pixels": int(mask.sum()),
+              "shadowed_observations": shadowed, "saturated_pixels": saturated,
+              "mean_residual": float(residual[mask].mean()), "seconds": round(seconds, 3),
+              "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
+    shutil.rmtree(tiles)
+    return report

@@ -1,0 +1,106 @@
+"""Photometric stereo by bands of rows under a memory budget, with resume
+(capture_pipeline.ps.tiled), against the in-memory route on the same data."""
+
+import json
+
+import numpy as np
+import pytest
+
+from capture_pipeline.integration.io import read_normals
+from lightsim.cli import main
+from tests.test_ps import DATA, _angular_error, _rendered_nearby_capture, _write_layout
+
+pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"reference data absent: {DATA}")
+
+
+@pytest.mark.parametrize("method", ["ls", "robust"])
+def test_tiled_route_equals_the_in_memory_route_on_the_diligent_ball(tmp_path, method):
+    """48 real frames solved in 16-row bands under a 400 MB budget give the in-memory
+    normals (to float32 storage) and its angular error (4.15 / 2.08 deg)."""
+    whole, bands = tmp_path / "whole", tmp_path / "bands"
+    assert main(["capture", "ps", str(DATA), "--out", str(whole), "--method", method]) == 0
+    assert main(["capture", "ps", str(DATA), "--out", str(bands), "--method", method,
+                 "--memory", "400MB"]) == 0
+    report = json.loads((bands / "report.json").read_text())
+    assert report["route"] == "tiled" and report["band_rows"] == 16 and report["bands"] == 32
+    assert json.loads((whole / "report.json").read_text())["route"] == "in memory"
+    a, b = read_normals(whole / "normal.exr"), read_normals(bands / "normal.exr")
+    mask = np.isfinite(a).all(axis=2)
+    assert np.array_equal(mask, np.isfinite(b).all(axis=2))
+    assert np.abs(a[mask] - b[mask]).max() < 1e-5
+    assert _angular_error(np.nan_to_num(b), mask) == pytest.approx(
+        _angular_error(np.nan_to_num(a), mask), abs=1e-4)
+    assert not (bands / ".tiles").exists()
+
+
+def test_an_interrupted_tiled_run_resumes_from_its_finished_bands(tmp_path):
+    """Stopped after 5 of 32 bands, a rerun solves only the other 27 and writes the same maps
+    as an uninterrupted run; a rerun with other parameters is refused, --force restarts."""
+    from capture_pipeline.ps.dataset import diligent_layout
+    from capture_pipeline.ps.tiled import parse_memory, run_tiled
+
+    layout = diligent_layout(DATA)
+    out = tmp_path / "run"
+    with pytest.raises(KeyboardInterrupt):
+        run_tiled(layout, out, "ls", parse_memory("400MB"), stop_after=5)
+    assert len(list((out / ".tiles").glob("band_*.npz"))) == 5
+    assert not (out / "normal.exr").exists()
+    assert main(["capture", "ps", str(DATA), "--out", str(tmp_path / "other"), "--method",
+                 "robust", "--memory", "400MB"]) == 0  # an unrelated run, for the mismatch
+    code = main(["capture", "ps", str(DATA), "--out", str(out), "--method", "robust",
+                 "--memory", "400MB"])
+    assert code == 2  # unfinished tiles of another method
+    assert main(["capture", "ps", str(DATA), "--out", str(out), "--method", "ls",
+                 "--memory", "400MB"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["bands_resumed"] == 5
+    clean = tmp_path / "clean"
+    assert main(["capture", "ps", str(DATA), "--out", str(clean), "--method", "ls",
+                 "--memory", "400MB"]) == 0
+    np.testing.assert_array_equal(read_normals(out / "normal.exr"),
+                                  read_normals(clean / "normal.exr"))
+    with pytest.raises(KeyboardInterrupt):
+        run_tiled(layout, tmp_path / "forced", "robust", parse_memory("400MB"), stop_after=1)
+    run_tiled(layout, tmp_path / "forced", "ls", parse_memory("400MB"), force=True)
+
+
+def test_tiled_nearby_leds_and_flat_frames_on_a_rendered_capture(tmp_path):
+    """The rendered 32-LED capture in 16-row bands: the nearby model (plane prior, one pass)
+    stays under 1 deg (measured 0.27, as in memory) and the distant-light route with radiometric flat frames
+    matches the in-memory one."""
+    images, leds, px, py, pixel_size, truth = _rendered_nearby_capture()
+    directions = leds / np.linalg.norm(leds, axis=1, keepdims=True)
+    _write_layout(tmp_path / "paint", images, directions)
+    _write_layout(tmp_path / "flat", _rendered_nearby_capture(flat=True)[0])
+    manifest = {"camera": {"pixel_size_mm": pixel_size}, "plane_z_mm": 0.0,
+                "images": [{"file": f"{k:03d}.png", "leds": [{"position_mm": list(led)}]}
+                           for k, led in enumerate(leds)]}
+    (tmp_path / "paint" / "rig.json").write_text(json.dumps(manifest))
+    budget = ["--memory", "270MB"]
+    assert main(["capture", "ps", str(tmp_path / "paint" / "rig.json"), "--out",
+                 str(tmp_path / "near"), "--method", "near", *budget]) == 0
+    report = json.loads((tmp_path / "near" / "report.json").read_text())
+    assert report["route"] == "tiled" and report["bands"] >= 2
+    normals = read_normals(tmp_path / "near" / "normal.exr")
+    error = np.degrees(np.arccos(np.clip(np.sum(normals * truth, 2), -1, 1))).mean()
+    assert error <= 1.0
+    flat = ["--flat", str(tmp_path / "flat")]
+    for route, extra in (("whole", []), ("bands", budget)):
+        assert main(["capture", "ps", str(tmp_path / "paint"), "--out", str(tmp_path / route),
+                     "--method", "ls", *flat, *extra]) == 0
+    np.testing.assert_allclose(read_normals(tmp_path / "bands" / "normal.exr"),
+                               read_normals(tmp_path / "whole" / "normal.exr"), atol=1e-5)
+    assert main(["capture", "ps", str(tmp_path / "paint" / "rig.json"), "--out",
+                 str(tmp_path / "x"), "--method", "near", *flat, *budget]) == 2
+
+
+def test_memory_budget_parsing_and_too_small_budgets(tmp_path, capsys):
+    from capture_pipeline.ps.tiled import band_rows, parse_memory
+
+    assert parse_memory("6GB") == 6 * 2**30 and parse_memory("512MiB") == 512 * 2**20
+    with pytest.raises(ValueError, match="--memory"):
+        parse_memory("lots")
+    assert band_rows(6 * 2**30, 32, 11656, 8742) % 16 == 0
+    assert main(["capture", "ps", str(DATA), "--out", str(tmp_path / "a"), "--memory",
+                 "100MB"]) == 2
+    assert "give at least" in capsys.readouterr().err
