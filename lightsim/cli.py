@@ -254,7 +254,7 @@ def _cmd_capture_ps(args) -> int:
     try:
         report = run_photometric_stereo(args.dataset, args.out, args.method, args.force,
                                         args.flat, args.flat_mode, args.ior, args.memory,
-                                        progress=sys.stderr.isatty())
+                                        sys.stderr.isatty(), args.materials)
     except (ValueError, FileExistsError) as error:
         raise SceneError(str(error)) from None
     except KeyboardInterrupt:
@@ -438,6 +438,9 @@ def build_parser() -> argparse.ArgumentParser:
     ps.add_argument("--ior", type=float, default=1.55,
                     help="varnish refractive index for the GGX lobe fit of --method near "
                          "(1.55 oil on wood, 1.45 oil on canvas)")
+    ps.add_argument("--materials", type=int, default=1,
+                    help="--method near: fit one specular lobe per material (k-means on the "
+                         "albedo)")
     ps.add_argument("--memory", default="6GB",
                     help="peak memory budget (6GB); larger captures are solved by bands of "
                          "rows and resume after an interruption")

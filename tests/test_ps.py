@@ -103,13 +103,14 @@ def test_calibrate_lights_cli_on_the_psbox_probes(tmp_path):
 
 @functools.lru_cache(maxsize=8)
 def _rendered_nearby_capture(flat: bool = False, groups: bool = False, alpha: float = 0.0,
-                             base: float = 0.5):
+                             base: float = 0.5, split: tuple | None = None):
     """A bumpy Lambertian paint patch (60 x 60 mm, relief +-0.9 mm) rendered with Mitsuba under
     the reference rig's geometry: 32 LEDs at 15 and 45 degrees, 300 mm from the centre.
     ``flat`` renders the flat-field target instead: the same patch as a plane, albedo 0.8.
     ``groups`` lights 4 neighbouring LEDs per image, 8 images, as the reference rig does.
     ``alpha`` > 0 varnishes the paint: Mitsuba's roughplastic, GGX of that roughness, ior 1.55,
-    over a diffuse base of reflectance ``base``."""
+    over a diffuse base of reflectance ``base``. ``split`` = ((alpha, base), (alpha, base))
+    varnishes the left (x < 0) and right halves differently: two materials."""
     import math
 
     from lightsim.mitsuba.variant import mitsuba
@@ -138,21 +139,30 @@ def _rendered_nearby_capture(flat: bool = False, groups: bool = False, alpha: fl
                       300 * math.cos(math.radians(e)) * math.sin(2 * math.pi * k / 16),
                       300 * math.sin(math.radians(e))] for e in (15, 45) for k in range(16)])
     lit = [leds[4 * g:4 * g + 4] for g in range(8)] if groups else [led[None] for led in leds]
-    images = []
-    for group in lit:
+    centre_x = vertices[faces].mean(axis=1)[:, 0]
+    parts = [(faces, alpha, base)] if split is None else [
+        (faces[centre_x < 0], *split[0]), (faces[centre_x >= 0], *split[1])]
+
+    def paint(part_faces, part_alpha, part_base):
         props = mi.Properties()
         props["bsdf"] = mi.load_dict(
-            {"type": "roughplastic", "distribution": "ggx", "alpha": alpha, "int_ior": 1.55,
-             "diffuse_reflectance": base} if alpha > 0 else
+            {"type": "roughplastic", "distribution": "ggx", "alpha": part_alpha,
+             "int_ior": 1.55, "diffuse_reflectance": part_base} if part_alpha > 0 else
             {"type": "diffuse", "reflectance": 0.8 if flat else 0.5})
-        mesh = mi.Mesh("paint", len(vertices), len(faces), props=props, has_vertex_normals=True)
+        mesh = mi.Mesh("paint", len(vertices), len(part_faces), props=props,
+                       has_vertex_normals=True)
         params = mi.traverse(mesh)
         params["vertex_positions"] = mi.Float(vertices.ravel())
-        params["faces"] = mi.UInt(faces.ravel())
+        params["faces"] = mi.UInt(part_faces.ravel())
         params["vertex_normals"] = mi.Float(vertex_normals.ravel())
         params.update()
+        return mesh
+
+    images = []
+    for group in lit:
         scene = mi.load_dict({
-            "type": "scene", "integrator": {"type": "direct"}, "paint": mesh,
+            "type": "scene", "integrator": {"type": "direct"},
+            **{f"paint{j}": paint(*part) for j, part in enumerate(parts)},
             **{f"led{j}": {"type": "point", "position": [float(v) for v in led / 1000.0],
                            "intensity": 1.0} for j, led in enumerate(group)},
             "camera": {"type": "orthographic",
@@ -353,6 +363,34 @@ def test_capture_ps_near_writes_the_lobe_maps(tmp_path):
     assert abs(lobe["roughness"] - 0.3) <= 0.06
     assert np.allclose(read_render_exr(out / "roughness.exr")[0]["Y"], lobe["roughness"])
     assert read_render_exr(out / "specular.exr")[0]["Y"].max() > 0
+
+
+def test_capture_ps_near_fits_a_lobe_per_material(tmp_path):
+    """Two varnishes side by side (GGX 0.15 over a dark base, 0.35 over a light one): one lobe
+    for both averages them; ``--materials 2`` separates the halves by albedo and recovers each
+    roughness within 20 % (measured 0.153 and 0.289; one lobe: 0.207, 41 % off the second)."""
+    import cv2
+
+    split = ((0.15, 0.25), (0.35, 0.7))
+    images, leds, px, py, pixel_size, truth = _rendered_nearby_capture(split=split)
+    _write_layout(tmp_path / "paint", images)
+    manifest = {"camera": {"pixel_size_mm": pixel_size}, "plane_z_mm": 0.0,
+                "images": [{"file": f"{k:03d}.png", "leds": [{"position_mm": list(led)}]}
+                           for k, led in enumerate(leds)]}
+    (tmp_path / "paint" / "rig.json").write_text(json.dumps(manifest))
+    lobes = {}
+    for count in (1, 2):
+        out = tmp_path / f"m{count}"
+        assert main(["capture", "ps", str(tmp_path / "paint" / "rig.json"), "--out", str(out),
+                     "--method", "near", "--materials", str(count)]) == 0
+        lobes[count] = json.loads((out / "report.json").read_text())["specular_lobe"]
+    dark, light = lobes[2]["clusters"]
+    assert abs(dark["roughness"] - 0.15) <= 0.2 * 0.15
+    assert abs(light["roughness"] - 0.35) <= 0.2 * 0.35
+    assert 0.15 < lobes[1]["roughness"] < 0.35
+    assert abs(lobes[1]["roughness"] - 0.35) > 0.2 * 0.35
+    material = cv2.imread(str(tmp_path / "m2" / "materials.png"), cv2.IMREAD_UNCHANGED)
+    assert (material[:, :28] == 1).mean() > 0.95 and (material[:, 36:] == 2).mean() > 0.95
 
 
 def test_bias_rotation_is_an_isometry():

@@ -30,7 +30,7 @@ def _frame_count_and_size(layout: dict) -> tuple[int, int, int]:
 
 def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = False,
                            flat=None, flat_mode: str = "radiometric", ior: float = 1.55,
-                           memory="6GB", progress: bool = False) -> dict:
+                           memory="6GB", progress: bool = False, materials: int = 1) -> dict:
     """Estimate and write ``albedo.exr``, ``normal.exr``, ``normal.png`` (16-bit, n = v/65535*2-1),
     ``mask.png``, ``residual.exr`` (per-pixel RMS re-rendering error) and ``report.json``.
 
@@ -40,7 +40,8 @@ def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = F
     :mod:`capture_pipeline.ps.flatfield`): ``flat_mode`` "radiometric" divides the images by
     them, "bias" removes the normal-bias field measured on them. With "near", a GGX lobe of a
     varnish of index ``ior`` is fitted too (:mod:`.specular`): ``roughness.exr`` and
-    ``specular.exr`` (the reflection map: observed minus Lambertian, mean over the images).
+    ``specular.exr`` (the reflection map: observed minus Lambertian, mean over the images),
+    one lobe per material when ``materials`` > 1 (:mod:`.materials`: k-means on the albedo).
 
     When all frames at once would exceed ``memory`` (bytes, or "6GB"), the frames are
     streamed and solved by bands of rows with resume (:mod:`.tiled`); that route has no
@@ -106,7 +107,8 @@ def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = F
     lobe = None
     for _ in range(LOBE_ALTERNATIONS if method == "near" else 0):
         # highlights bias the Lambertian normals: fit the lobe, remove it, re-estimate
-        lobe = _fit_near_lobe(data["nearby"], images, normals, points, mask, ior)
+        lobe = _fit_near_lobe(data["nearby"], images, normals, points, mask, ior, albedo,
+                              materials)
         diffuse_only = images - lobe["highlight"][..., None]
         normals, albedo, vectors, _, points = _estimate_near({**data["nearby"],
                                                               "images": diffuse_only}, mask)
@@ -126,13 +128,14 @@ def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = F
     write_png(out / "mask.png", (mask * 255).astype(np.uint8))
     write_exr(out / "residual.exr", {"Y": np.where(mask, residual, 0.0)})
     if lobe is not None:
-        write_exr(out / "roughness.exr", {"Y": np.where(mask, lobe["alpha"], 0.0)})
+        write_exr(out / "roughness.exr", {"Y": np.where(mask, lobe["alpha_map"], 0.0)})
+        write_png(out / "materials.png", np.where(mask, lobe["labels"] + 1, 0).astype(np.uint8))
         write_exr(out / "specular.exr", {"Y": lobe["reflection"]})
     report = {"dataset": str(dataset), "method": method, "images": len(data["names"]),
               "flat_field": None if flat is None else {"frames": str(flat), "mode": flat_mode},
               "specular_lobe": None if lobe is None else {
-                  "model": "GGX", "ior": ior, "roughness": lobe["alpha"],
-                  "specular_albedo": lobe["specular"], "rms": lobe["rms"]},
+                  "model": "GGX", "ior": ior, "materials": len(lobe["clusters"]),
+                  "roughness": lobe["alpha"], "clusters": lobe["clusters"]},
               "light_directions": lights.tolist(), "pixels": int(mask.sum()),
               "shadowed_observations": shadowed,
               "saturated_pixels": int((saturated & mask).sum()),
@@ -179,18 +182,32 @@ def _estimate_near(nearby: dict, mask: np.ndarray, flats: np.ndarray | None = No
     return normals, np.where(mask[..., None], albedo, np.nan), vectors, images, points
 
 
-def _fit_near_lobe(nearby: dict, images, normals, points, mask, ior: float) -> dict:
-    """One GGX lobe for the masked pixels, and the (H, W) mean reflection map."""
+def _fit_near_lobe(nearby: dict, images, normals, points, mask, ior: float, albedo,
+                   materials: int = 1) -> dict:
+    """A GGX lobe per material (k-means on the albedo), the (H, W) roughness and material maps
+    and the (H, W) mean reflection map; ``alpha`` is the pixel-weighted mean roughness."""
+    from capture_pipeline.ps.materials import cluster_materials
     from capture_pipeline.ps.nearby import light_field
     from capture_pipeline.ps.specular import fit_ggx_lobe
 
     unit, factor = light_field(points, nearby["positions_mm"], nearby["directions"],
                                nearby["anisotropy"], nearby["rgb"].mean(axis=1))
-    view = nearby["view"] if nearby["view"].ndim == 1 else nearby["view"][mask]
-    fit = fit_ggx_lobe(images.mean(axis=3)[:, mask], normals[mask], unit[:, mask],
-                       factor[:, mask], view=view, ior=ior, owner=nearby["owner"])
-    reflection = np.zeros(mask.shape)
-    reflection[mask] = fit["reflection"].mean(axis=0)
+    labels = np.full(mask.shape, -1)
+    labels[mask] = cluster_materials(albedo[mask], materials)
+    grey = images.mean(axis=3)
+    alpha_map, reflection = np.zeros(mask.shape), np.zeros(mask.shape)
     highlight = np.zeros(images.shape[:3])
-    highlight[:, mask] = fit["highlight"]
-    return {**fit, "reflection": reflection, "highlight": highlight}
+    clusters = []
+    for label in range(materials):
+        where = labels == label
+        view = nearby["view"] if nearby["view"].ndim == 1 else nearby["view"][where]
+        fit = fit_ggx_lobe(grey[:, where], normals[where], unit[:, where], factor[:, where],
+                           view=view, ior=ior, owner=nearby["owner"])
+        alpha_map[where] = fit["alpha"]
+        reflection[where] = fit["reflection"].mean(axis=0)
+        highlight[:, where] = fit["highlight"]
+        clusters.append({"pixels": int(where.sum()), "roughness": fit["alpha"],
+                         "specular_albedo": fit["specular"], "rms": fit["rms"],
+                         "mean_albedo": np.nanmean(albedo[where], axis=0).tolist()})
+    return {"alpha": float(alpha_map[mask].mean()), "alpha_map": alpha_map, "labels": labels,
+            "clusters": clusters, "reflection": reflection, "highlight": highlight}
