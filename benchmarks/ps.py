@@ -2,14 +2,14 @@
 
 The frames (default 11656 x 8742, the reference camera; never stored) are produced tile by tile
 from an analytic bumpy surface lit by the reference rig's 32 LEDs (15 and 45 degrees, 1 m from
-the centre), and each tile is solved by least squares (Woodham 1980, distant lights) and by the nearby-LED
-model (Queau et al. 2018, plane prior: one pass, as the first iteration of the tiled solver).
+the centre), and each tile is solved by least squares (Woodham 1980, distant lights) and by the
+nearby-LED model (Queau et al. 2018, plane prior: one pass, as the tiled route runs it).
 Only the solvers are timed; frame synthesis is excluded. Each method runs in its own process
 so that its peak RSS is its own.
 
 A second part measures the whole command on files: 32 frames (default 2048 x 2048) are written
 as 16-bit PNGs in a temporary folder and ``lightsim capture ps --memory`` solves them by bands;
-the child's peak RSS is compared with the budget and the normals with the truth.
+it prints the command's own peak RSS (from its report) beside the budget.
 
     .venv/bin/python benchmarks/ps.py [--size 11656x8742] [--tile 512]
                                       [--files-size 2048x2048] [--memory 1GB]
@@ -26,33 +26,56 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
+RIG_DISTANCE_MM, FIELD_MM = 1000.0, 500.0
+CHANNEL_GAINS = (0.5, 0.4, 0.3)
+
+
+def rig_leds():
+    """(32, 3) LED positions, mm: 16 at 15 and 16 at 45 degrees, 1 m from the centre."""
+    import math
+
+    import numpy as np
+
+    return np.array([[RIG_DISTANCE_MM * math.cos(math.radians(e)) * math.cos(2 * math.pi * k / 16),
+                      RIG_DISTANCE_MM * math.cos(math.radians(e)) * math.sin(2 * math.pi * k / 16),
+                      RIG_DISTANCE_MM * math.sin(math.radians(e))]
+                     for e in (15, 45) for k in range(16)])
+
+
+def synthetic_tile(top, bottom, left, right, w, h):
+    """Frames (32, rows, cols, 3) of the analytic bumpy surface under ``rig_leds()`` (radiance
+    per unit LED intensity), its pixels' x and y (mm) and true normals, for a tile of a w x h
+    frame."""
+    import numpy as np
+
+    leds, pitch = rig_leds(), FIELD_MM / w
+    ii, jj = np.mgrid[top:bottom, left:right].astype(float)
+    x, y = (jj + 0.5 - w / 2) * pitch, (h / 2 - ii - 0.5) * pitch
+    gx, gy = 0.15 * np.cos(x / 4) * np.cos(y / 5), -0.12 * np.sin(x / 4) * np.sin(y / 5)
+    n = np.stack([-gx, -gy, np.ones_like(gx)], -1)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    to_led = leds[:, None, None, :] - np.stack([x, y, np.zeros_like(x)], -1)[None]
+    r = np.linalg.norm(to_led, axis=-1)
+    shade = np.clip(np.einsum("khwj,hwj->khw", to_led / r[..., None], n), 0, None) / r**2
+    return shade[..., None] * np.array(CHANNEL_GAINS), x, y, n
+
+
 _CHILD = r"""
-import json, math, resource, sys, time
+import json, resource, sys, time
 import numpy as np
+from benchmarks.ps import FIELD_MM, RIG_DISTANCE_MM, rig_leds, synthetic_tile
 from capture_pipeline.ps.woodham import estimate_Woodham1980
 from capture_pipeline.ps.nearby import estimate_nearby
 method, w, h, tile = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
-pitch = 500.0 / w                                   # 500 mm across the frame
-leds = np.array([[1000 * math.cos(math.radians(e)) * math.cos(2 * math.pi * k / 16),
-                  1000 * math.cos(math.radians(e)) * math.sin(2 * math.pi * k / 16),
-                  1000 * math.sin(math.radians(e))] for e in (15, 45) for k in range(16)])
+leds, pitch = rig_leds(), FIELD_MM / w
 directions = leds / np.linalg.norm(leds, axis=1, keepdims=True)
 seconds, errors = 0.0, []
 for top in range(0, h, tile):
     for left in range(0, w, tile):
-        ii, jj = np.mgrid[top:min(top + tile, h), left:min(left + tile, w)].astype(float)
-        x, y = (jj + 0.5 - w / 2) * pitch, (h / 2 - ii - 0.5) * pitch
-        gx, gy = 0.15 * np.cos(x / 4) * np.cos(y / 5), -0.12 * np.sin(x / 4) * np.sin(y / 5)
-        n = np.stack([-gx, -gy, np.ones_like(gx)], -1)
-        n /= np.linalg.norm(n, axis=-1, keepdims=True)
-        to_led = leds[:, None, None, :] - np.stack([x, y, np.zeros_like(x)], -1)[None]
-        r = np.linalg.norm(to_led, axis=-1)
-        shade = np.clip(np.einsum("khwj,hwj->khw", to_led / r[..., None], n), 0, None) / r**2
-        frames = shade[..., None] * np.array([0.5, 0.4, 0.3])      # (32, th, tw, 3)
-        distant = frames * 1000.0**2
+        frames, x, y, n = synthetic_tile(top, min(top + tile, h), left, min(left + tile, w), w, h)
         t0 = time.perf_counter()
         if method == "least squares":
-            normals, _ = estimate_Woodham1980(distant, directions)
+            normals, _ = estimate_Woodham1980(frames * RIG_DISTANCE_MM**2, directions)
         else:
             normals, _, _ = estimate_nearby(frames.mean(axis=3), leds, x, y, pitch,
                                             iterations=1)
@@ -66,36 +89,20 @@ print(json.dumps({"method": method, "megapixels": w * h / 1e6, "seconds": second
 
 
 def _write_frames(folder: Path, w: int, h: int) -> None:
-    """The synthetic capture (same surface and LEDs as the solver benchmark) as 16-bit PNGs
-    with a rig manifest; written band by band."""
-    import math
-
+    """The synthetic capture as 16-bit PNGs with a rig manifest, synthesised by bands."""
     import cv2
     import numpy as np
 
-    pitch = 500.0 / w
-    leds = np.array([[1000 * math.cos(math.radians(e)) * math.cos(2 * math.pi * k / 16),
-                      1000 * math.cos(math.radians(e)) * math.sin(2 * math.pi * k / 16),
-                      1000 * math.sin(math.radians(e))] for e in (15, 45) for k in range(16)])
     frames = np.zeros((32, h, w, 3), np.uint16)
     for top in range(0, h, 256):
-        ii, jj = np.mgrid[top:min(top + 256, h), 0:w].astype(float)
-        x, y = (jj + 0.5 - w / 2) * pitch, (h / 2 - ii - 0.5) * pitch
-        gx, gy = 0.15 * np.cos(x / 4) * np.cos(y / 5), -0.12 * np.sin(x / 4) * np.sin(y / 5)
-        n = np.stack([-gx, -gy, np.ones_like(gx)], -1)
-        n /= np.linalg.norm(n, axis=-1, keepdims=True)
-        to_led = leds[:, None, None, :] - np.stack([x, y, np.zeros_like(x)], -1)[None]
-        r = np.linalg.norm(to_led, axis=-1)
-        shade = np.clip(np.einsum("khwj,hwj->khw", to_led / r[..., None], n), 0, None) / r**2
-        frames[:, top:top + 256] = np.round(shade[..., None] * 1.8e6 * np.array([0.5, 0.4, 0.3])
-                                            * 65535 / 1000.0).clip(0, 65535)
-    names = []
-    for k in range(32):
-        names.append(f"{k:02d}.png")
-        cv2.imwrite(str(folder / names[-1]), frames[k][..., ::-1])
-    manifest = {"camera": {"pixel_size_mm": pitch}, "plane_z_mm": 0.0,
+        tile = synthetic_tile(top, min(top + 256, h), 0, w, w, h)[0]
+        frames[:, top:top + 256] = np.round(tile * 1.8e3 * 65535).clip(0, 65535)
+    names = [f"{k:02d}.png" for k in range(32)]
+    for name, frame in zip(names, frames):
+        cv2.imwrite(str(folder / name), frame[..., ::-1])
+    manifest = {"camera": {"pixel_size_mm": FIELD_MM / w}, "plane_z_mm": 0.0,
                 "images": [{"file": name, "leds": [{"position_mm": led.tolist()}]}
-                           for name, led in zip(names, leds)]}
+                           for name, led in zip(names, rig_leds())]}
     (folder / "rig.json").write_text(json.dumps(manifest))
 
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from capture_pipeline.integration import integrate_gradients, integrate_normals
-from capture_pipeline.integration.io import read_intrinsics, read_mask, read_normals
+from capture_pipeline.imageio import read_mask
+from capture_pipeline.integration.io import read_intrinsics, read_normals
 from lightsim.cli import main
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "integration"

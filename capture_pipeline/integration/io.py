@@ -8,7 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_normals", "read_mask", "read_intrinsics", "read_depth", "integrate_files"]
+from capture_pipeline.imageio import read_mask
+
+__all__ = ["read_normals", "read_intrinsics", "read_depth", "integrate_files"]
 
 
 class InputError(ValueError):
@@ -38,18 +40,6 @@ def read_normals(path) -> np.ndarray:
     if image.dtype != np.uint16:
         raise InputError(f"{path}: a normal PNG must be 16-bit (found {image.dtype})")
     return image[..., 2::-1].astype(np.float64) / 65535.0 * 2.0 - 1.0
-
-
-def read_mask(path, shape) -> np.ndarray:
-    import cv2
-
-    mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    if mask is None:
-        raise InputError(f"{path}: not a readable mask image")
-    if mask.shape != tuple(shape):
-        raise InputError(f"{path}: mask is {mask.shape[1]}x{mask.shape[0]}, the normals "
-                         f"{shape[1]}x{shape[0]}")
-    return mask > 0
 
 
 def read_intrinsics(path, shape) -> np.ndarray:
@@ -132,7 +122,7 @@ def integrate_files(normals_path, out_dir, mask_path=None, K_path=None, method="
         raise FileExistsError(f"{out / 'depth.exr'} exists; pass --force to overwrite")
     normals = read_normals(normals_path)
     finite = np.isfinite(normals).all(axis=2)
-    mask = read_mask(mask_path, normals.shape[:2]) if mask_path else finite
+    mask = read_mask(mask_path, normals.shape[:2], "the normals") if mask_path else finite
     non_finite = int(np.count_nonzero(mask & ~finite))
     mask &= finite
     if not mask.any():

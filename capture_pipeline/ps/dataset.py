@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["diligent_layout", "read_diligent", "read_flat_frames", "read_images", "read_mask"]
+__all__ = ["diligent_layout", "read_diligent", "read_flat_frames", "read_images"]
 
 
 def diligent_layout(folder) -> dict:
@@ -29,23 +29,10 @@ def diligent_layout(folder) -> dict:
             "mask_path": mask_path if mask_path.is_file() else None}
 
 
-def read_mask(path, shape) -> np.ndarray:
-    """(H, W) bool mask from an image file (non-zero = inside), or all True for None."""
-    import cv2
-
-    if path is None:
-        return np.ones(shape, bool)
-    mask = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
-    if mask is None:
-        raise ValueError(f"{path}: not a readable mask image")
-    if mask.shape != tuple(shape):
-        raise ValueError(f"{path}: the mask is {mask.shape[1]}x{mask.shape[0]}, the images "
-                         f"{shape[1]}x{shape[0]}")
-    return mask > 0
-
-
 def read_diligent(folder) -> dict:
     """``{"images": (k, H, W, 3) float64, "lights": (k, 3), "mask": (H, W) bool, "names"}``."""
+    from capture_pipeline.imageio import read_mask
+
     layout = diligent_layout(folder)
     images = read_images(layout["folder"], layout["names"])
     stack = images / layout["intensities"][:, None, None, :]

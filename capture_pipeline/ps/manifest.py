@@ -105,7 +105,8 @@ def read_manifest(path) -> dict:
     distant-light methods run on a manifest too; ``"nearby"`` keeps the raw images and the
     LED geometry for :func:`capture_pipeline.ps.nearby.estimate_nearby`.
     """
-    from capture_pipeline.ps.dataset import read_images, read_mask
+    from capture_pipeline.imageio import read_mask
+    from capture_pipeline.ps.dataset import read_images
 
     layout = manifest_layout(path)
     raw = read_images(layout["folder"], layout["names"])

@@ -230,7 +230,7 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
     from rich.progress import Progress
 
     from capture_pipeline.imageio import write_exr, write_png
-    from capture_pipeline.ps.dataset import read_mask
+    from capture_pipeline.imageio import read_mask
     from lightsim.atomic import write_text_atomic
 
     out = Path(out_dir)
