@@ -3,9 +3,11 @@
 The frames (default 11656 x 8742, the reference camera; never stored) are produced tile by tile
 from an analytic bumpy surface lit by the reference rig's 32 LEDs (15 and 45 degrees, 1 m from
 the centre), and each tile is solved by least squares (Woodham 1980, distant lights) and by the
-nearby-LED model (Queau et al. 2018, plane prior: one pass, as the tiled route runs it).
-Only the solvers are timed; frame synthesis is excluded. Each method runs in its own process
-so that its peak RSS is its own.
+nearby-LED model (Queau et al. 2018, plane prior: one pass, as the tiled route runs it), each
+with the numpy estimator and with its fused Dr.Jit kernel (``capture_pipeline.ps.fused``).
+Only the solvers are timed (the first tile pays Dr.Jit's kernel compilation, unless its disk
+cache has it); frame synthesis and input preparation are excluded. Each method runs in its own
+process so that its peak RSS is its own.
 
 A second part measures the whole command on files: 32 frames (default 2048 x 2048) are written
 as 16-bit PNGs in a temporary folder and ``lightsim capture ps --memory`` solves them by bands;
@@ -66,19 +68,33 @@ import numpy as np
 from benchmarks.ps import FIELD_MM, RIG_DISTANCE_MM, rig_leds, synthetic_tile
 from capture_pipeline.ps.woodham import estimate_Woodham1980
 from capture_pipeline.ps.nearby import estimate_nearby
+from capture_pipeline.ps.fused import available, nearby_plane_fused, woodham_fused
 method, w, h, tile = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+if method.endswith("(fused)") and not available():  # loads Mitsuba/Dr.Jit outside the timing
+    sys.exit("no LLVM: the fused kernels need an llvm variant")
 leds, pitch = rig_leds(), FIELD_MM / w
 directions = leds / np.linalg.norm(leds, axis=1, keepdims=True)
 seconds, errors = 0.0, []
 for top in range(0, h, tile):
     for left in range(0, w, tile):
         frames, x, y, n = synthetic_tile(top, min(top + tile, h), left, min(left + tile, w), w, h)
+        # Inputs prepared outside the timing, the same for both backends: distant-light
+        # frames scaled to unit irradiance, grey frames for the nearby model (a BLAS product:
+        # numpy's mean over a last axis of 3 is slower than either solver).
+        frames = frames.astype(np.float32) if method.endswith("(fused)") else frames
+        if method.startswith("least squares"):
+            frames = frames * frames.dtype.type(RIG_DISTANCE_MM**2)
+        else:
+            frames = frames @ np.full(3, 1 / 3, frames.dtype)
         t0 = time.perf_counter()
         if method == "least squares":
-            normals, _ = estimate_Woodham1980(frames * RIG_DISTANCE_MM**2, directions)
+            normals, _ = estimate_Woodham1980(frames, directions)
+        elif method == "least squares (fused)":
+            normals, _ = woodham_fused(frames, directions)
+        elif method == "nearby":
+            normals, _, _ = estimate_nearby(frames, leds, x, y, pitch, iterations=1)
         else:
-            normals, _, _ = estimate_nearby(frames.mean(axis=3), leds, x, y, pitch,
-                                            iterations=1)
+            normals, _ = nearby_plane_fused(frames, leds, x, y, 0.0)
         seconds += time.perf_counter() - t0
         errors.append(np.degrees(np.arccos(np.clip(np.sum(normals * n, -1), -1, 1))).mean())
 print(json.dumps({"method": method, "megapixels": w * h / 1e6, "seconds": seconds,
@@ -152,17 +168,22 @@ def main(argv=None) -> int:
         return 0
     w, h = (int(v) for v in args.size.lower().split("x"))
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    results = []
-    for method in ("least squares", "nearby"):
+    results = {}
+    for method in ("least squares", "nearby", "least squares (fused)", "nearby (fused)"):
         run = subprocess.run([sys.executable, "-c", _CHILD, method, str(w), str(h),
                               str(args.tile)], capture_output=True, text=True, env=env)
         if run.returncode:
             sys.stderr.write(run.stderr)
             return run.returncode
-        results.append(json.loads(run.stdout.strip().splitlines()[-1]))
-        print(json.dumps(results[-1]))
-    ratio = results[0]["megapixels_per_second"] / results[1]["megapixels_per_second"]
-    print(f"least squares / nearby throughput: {ratio:.2f}x")
+        results[method] = json.loads(run.stdout.strip().splitlines()[-1])
+        print(json.dumps(results[method]))
+    for suffix in ("", " (fused)"):
+        ratio = (results[f"least squares{suffix}"]["megapixels_per_second"]
+                 / results[f"nearby{suffix}"]["megapixels_per_second"])
+        print(f"least squares / nearby throughput{suffix}: {ratio:.2f}x")
+    fused = results["least squares (fused)"]["megapixels_per_second"]
+    print(f"fused / numpy least squares: "
+          f"{fused / results['least squares']['megapixels_per_second']:.1f}x")
     _files_benchmark(args.files_size, args.memory)
     return 0
 

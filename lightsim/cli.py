@@ -392,8 +392,9 @@ def build_parser() -> argparse.ArgumentParser:
                          choices=["auto", "photopic", "mesopic", "scotopic", "exposure"])
     tonemap.add_argument("--adaptation", type=float, metavar="CD_M2",
                          help="adapting luminance (default: log-average of the region)")
-    tonemap.add_argument("--region", default="centre", choices=["centre", "view"],
-                         help="where the adaptation is measured (centre: the painting)")
+    tonemap.add_argument("--region", default="centre", choices=["centre", "view", "painting"],
+                         help="where the adaptation is measured: the central half of the "
+                              "view, the whole view, or the pixels that see a painting")
     tonemap.add_argument("--display", default="srgb", choices=["srgb", "p3"])
     tonemap.add_argument("--acuity", action="store_true",
                          help="blur to the acuity of the adapted eye (Ferwerda et al. 1996)")
@@ -463,7 +464,8 @@ def build_parser() -> argparse.ArgumentParser:
                                   help="x1,y1,...,x4,y4 (TL, TR, BR, BL, half-resolution pixels "
                                        "for RAW); detected when omitted")
     calibrate_colour.add_argument("--reference",
-                                  help="the chart's measured values: CGATS or CSV (XYZ or Lab, D50)")
+                                  help="the chart's measured values: CGATS or CSV "
+                                       "(XYZ or Lab, D50)")
     apply_colour = colour_cmd.add_parser("apply", help="profile.json applied to captures")
     apply_colour.add_argument("profile")
     apply_colour.add_argument("images", nargs="+")

@@ -206,3 +206,25 @@ def test_tonemap_acuity_option(candle_render, tmp_path):
     assert main(["tonemap", str(candle_render), "--out", str(out), "--acuity"]) == 0
     acuity = json.loads(out.with_suffix(".json").read_text())["acuity"]
     assert acuity["pixels_per_degree"] > 0 and acuity["resolvable_cpd"] > 0
+
+
+def test_adaptation_over_the_painting_pixels():
+    """``region="painting"`` log-averages exactly the pixels whose painting.id is set: a dim
+    painting (0.2 cd/m^2) on a bright wall (20 cd/m^2) adapts the visitor to 0.2, not to the
+    view's 2.0; without painting pixels it is a clear error."""
+    h, w = 40, 60
+    ids = np.zeros((h, w))
+    ids[10:30, 20:40] = 1
+    luminance = np.where(ids > 0, 0.2, 20.0)
+    xyz = np.stack([0.95 * luminance, luminance, 1.05 * luminance], axis=2)
+    scotopic = 0.9 * luminance
+    painting = estimate_adaptation(xyz, scotopic, "painting", painting_ids=ids)
+    view = estimate_adaptation(xyz, scotopic, "view", painting_ids=ids)
+    assert painting.photopic_cd_m2 == pytest.approx(0.2)
+    assert painting.scotopic_cd_m2 == pytest.approx(0.18)
+    expected_view = float(np.exp(np.mean(np.log(luminance))))
+    assert view.photopic_cd_m2 == pytest.approx(expected_view)
+    with pytest.raises(ValueError, match="sees a painting"):
+        estimate_adaptation(xyz, scotopic, "painting", painting_ids=np.zeros((h, w)))
+    with pytest.raises(ValueError, match="sees a painting"):
+        estimate_adaptation(xyz, scotopic, "painting")

@@ -66,8 +66,8 @@ def test_an_interrupted_tiled_run_resumes_from_its_finished_bands(tmp_path):
 
 def test_tiled_nearby_leds_and_flat_frames_on_a_rendered_capture(tmp_path):
     """The rendered 32-LED capture in 16-row bands: the nearby model (plane prior, one pass)
-    stays under 1 deg (measured 0.27, as in memory) and the distant-light route with radiometric flat frames
-    matches the in-memory one."""
+    stays under 1 deg (measured 0.27, as in memory) and the distant-light route with
+    radiometric flat frames matches the in-memory one."""
     images, leds, px, py, pixel_size, truth = _rendered_nearby_capture()
     directions = leds / np.linalg.norm(leds, axis=1, keepdims=True)
     _write_layout(tmp_path / "paint", images, directions)

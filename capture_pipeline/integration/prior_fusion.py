@@ -1,4 +1,4 @@
-"""Fusing integrated depth with a coarse depth prior (positions from one source, detail from normals).
+"""Fusing integrated depth with a coarse depth prior: positions from one, detail from the other.
 
 Photometric normals carry low-frequency errors (a tilt from the light model, a bowl from
 un-modelled falloff) that integration turns into a warp of the whole painting; a coarse depth

@@ -12,6 +12,9 @@ per-pixel estimators as the in-memory route:
   :func:`capture_pipeline.ps.nearby.estimate_nearby`: surface refinement by integration and the
   specular-lobe fit need the whole map and stay with the in-memory route.
 
+``ls`` and ``near`` run as fused Dr.Jit kernels (:mod:`.fused`) when an LLVM is available,
+numpy otherwise; the report names the backend.
+
 Finished bands are saved in ``OUT/.tiles/`` (one ``.npz`` each, written atomically) with the
 run's parameters; a rerun with the same parameters solves only the missing bands, so an
 interrupted 30-minute job loses at most one band. When every band is done the maps are
@@ -34,7 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BAND_ALIGN", "BYTES_PER_SAMPLE", "parse_memory", "band_rows", "needs_tiles", "run_tiled"]
+__all__ = ["BAND_ALIGN", "BYTES_PER_SAMPLE", "parse_memory", "band_rows", "needs_tiles",
+           "run_tiled"]
 
 BYTES_PER_SAMPLE = 8 * 8
 """Working bytes per image, channel and pixel of a band: eight float64 copies. Measured on the
@@ -152,7 +156,7 @@ def _flat_means(folder: Path, names, size, progress) -> np.ndarray:
 
 def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat_means):
     """Normals, albedo and residual of one band with the in-memory route's estimators."""
-    from capture_pipeline.ps import estimate_normals
+    from capture_pipeline.ps import estimate_normals, fused
     from capture_pipeline.ps.flatfield import rotate_by_bias
     from capture_pipeline.ps.manifest import nearby_geometry
     from capture_pipeline.ps.nearby import estimate_nearby, irradiance_vectors
@@ -163,11 +167,20 @@ def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat
         w, h = source["size"]
         nearby = nearby_geometry(source["layout"], h, w, rows)
         geometry = dict(directions=nearby["directions"], anisotropy=nearby["anisotropy"])
-        normals, _, height = estimate_nearby(
-            images.mean(axis=3), nearby["positions_mm"], nearby["pixel_x_mm"],
-            nearby["pixel_y_mm"], nearby["pixel_size_mm"], nearby["plane_z_mm"],
-            intensities=nearby["rgb"].mean(axis=1), mask=mask, owner=nearby["owner"],
-            iterations=1, **geometry)
+        grey = images.mean(axis=3)
+        if fused.available():
+            normals, _ = fused.nearby_plane_fused(
+                grey, nearby["positions_mm"], nearby["pixel_x_mm"], nearby["pixel_y_mm"],
+                nearby["plane_z_mm"], intensities=nearby["rgb"].mean(axis=1),
+                owner=nearby["owner"], mask=mask, **geometry)
+            normals = normals.astype(np.float64)
+            height = np.full(mask.shape, nearby["plane_z_mm"])
+        else:
+            normals, _, height = estimate_nearby(
+                grey, nearby["positions_mm"], nearby["pixel_x_mm"], nearby["pixel_y_mm"],
+                nearby["pixel_size_mm"], nearby["plane_z_mm"],
+                intensities=nearby["rgb"].mean(axis=1), mask=mask, owner=nearby["owner"],
+                iterations=1, **geometry)
         points = np.stack([nearby["pixel_x_mm"], nearby["pixel_y_mm"], height], axis=2)
         vectors = np.stack([irradiance_vectors(points, nearby["positions_mm"], nearby["owner"],
                                                len(images), intensities=nearby["rgb"][:, c],
@@ -180,7 +193,12 @@ def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat
         observed = divided
         if flats is not None and flat_mode == "radiometric":
             observed = divided * flat_means / flats     # the light intensities cancel
-        normals, albedo = estimate_normals(observed, source["lights"], mask, method)
+        if method == "ls" and fused.available():
+            normals, albedo = fused.woodham_fused(observed.astype(np.float32),
+                                                  source["lights"], mask)
+            normals, albedo = normals.astype(np.float64), albedo.astype(np.float64)
+        else:
+            normals, albedo = estimate_normals(observed, source["lights"], mask, method)
         if flats is not None and flat_mode == "bias":
             flat_normals, _ = estimate_normals(flats / source["intensities"][:, None, None, :],
                                                source["lights"], None, method)
@@ -202,6 +220,13 @@ def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat
             "residual": np.where(mask, residual, 0.0).astype(np.float32),
             "shadowed": int(((shading[..., 0] <= 0) & mask[None]).sum()),
             "saturated": int((((images >= 0.999).any(axis=3)).any(axis=0) & mask).sum())}
+
+
+def _backend(method: str) -> str:
+    from capture_pipeline.ps import fused
+
+    return "Dr.Jit fused kernel (LLVM)" if method in ("ls", "near") and fused.available() \
+        else "numpy"
 
 
 def _save_band(path: Path, result: dict) -> None:
@@ -314,7 +339,7 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
     write_png(out / "mask.png", (mask * 255).astype(np.uint8))
     write_exr(out / "residual.exr", {"Y": residual})
     report = {"dataset": str(source.get("path", source["folder"])), "method": method,
-              "route": "tiled", "images": k,
+              "route": "tiled", "images": k, "backend": _backend(method),
               "flat_field": None if flat is None else {"frames": str(flat), "mode": flat_mode},
               "specular_lobe": None,
               "memory_budget_gib": round(budget / 2**30, 3), "band_rows": rows,

@@ -84,7 +84,8 @@ def tonemap_exr(exr_path, out_png, model: str = "auto", adaptation_cd_m2: float 
     xyz = np.stack([channels[c] for c in "XYZ"], axis=2).astype(np.float64)
     scotopic = channels["scotopic.Y"].astype(np.float64)
     try:
-        adaptation = estimate_adaptation(xyz, scotopic, region, adaptation_cd_m2)
+        adaptation = estimate_adaptation(xyz, scotopic, region, adaptation_cd_m2,
+                                         channels.get("painting.id"))
         display_xyz, parameters = perceive(xyz, scotopic, model, adaptation)
         if acuity:
             display_xyz, parameters["acuity"] = _acuity(display_xyz, header, parameters, path)

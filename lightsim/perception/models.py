@@ -45,7 +45,7 @@ from lightsim.perception.mesopic import (LOWER_LIMIT_CD_M2, UPPER_LIMIT_CD_M2, V
                                          mesopic_adaptation_CIE191)
 from lightsim.perception.ward1994 import DISPLAY_MAX_CD_M2, scale_factor_Ward1994
 
-__all__ = ["NIGHT_TINT_XYZ", "Adaptation", "estimate_adaptation", "MODELS", "choose_model",
+__all__ = ["NIGHT_TINT_XYZ", "ADAPTATION_REGIONS", "Adaptation", "estimate_adaptation", "MODELS", "choose_model",
            "perceive"]
 
 _NIGHT_TINT_RGB = np.array([1.05, 0.97, 1.27])
@@ -83,21 +83,33 @@ class Adaptation:
     region: str
 
 
-def estimate_adaptation(xyz: np.ndarray, scotopic: np.ndarray, region: str = "centre",
-                        photopic_cd_m2: float | None = None) -> Adaptation:
-    """Log-average luminances and grey-world white over ``region``.
+ADAPTATION_REGIONS = ("centre", "view", "painting")
+"""Where the visitor's adaptation is measured: the central half of the view (where the camera
+frames the painting), the whole view, or the pixels that see a painting (``painting.id``)."""
 
-    ``centre`` is the central half of the view (where the camera frames the painting);
-    ``view`` the whole image. ``photopic_cd_m2`` overrides the measured photopic luminance (the
-    scotopic one follows with the measured S/P ratio).
+
+def estimate_adaptation(xyz: np.ndarray, scotopic: np.ndarray, region: str = "centre",
+                        photopic_cd_m2: float | None = None,
+                        painting_ids: np.ndarray | None = None) -> Adaptation:
+    """Log-average luminances and grey-world white over ``region`` (``ADAPTATION_REGIONS``).
+
+    ``painting`` needs the render's (H, W) ``painting_ids`` (0 where no painting is seen).
+    ``photopic_cd_m2`` overrides the measured photopic luminance (the scotopic one follows with
+    the measured S/P ratio).
     """
     h, w = xyz.shape[:2]
     if region == "centre":
         window = (slice(h // 4, h - h // 4), slice(w // 4, w - w // 4))
     elif region == "view":
         window = (slice(None), slice(None))
+    elif region == "painting":
+        window = None if painting_ids is None else np.asarray(painting_ids) > 0
+        if window is None or not window.any():
+            raise ValueError("no pixel of the render sees a painting (no painting.id channel, "
+                             "or the paintings are out of view); use --region centre or view")
     else:
-        raise ValueError(f"adaptation region must be 'centre' or 'view', not {region!r}")
+        raise ValueError(f"adaptation region must be one of {ADAPTATION_REGIONS}, not "
+                         f"{region!r}")
     y = np.clip(xyz[window][..., 1], 1e-9, None)
     ys = np.clip(scotopic[window], 1e-9, None)
     lp = float(np.exp(np.mean(np.log(y))))

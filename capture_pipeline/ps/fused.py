@@ -1,0 +1,169 @@
+"""Per-pixel photometric-stereo solves as single fused Dr.Jit (LLVM) kernels.
+
+The numpy estimators move every observation through memory several times (grey image,
+pseudo-inverse product, shading, albedo sums: ~0.8 kB per pixel and pass in float64). The same
+arithmetic traced with Dr.Jit becomes one vectorised kernel per band that reads each
+observation once, in float32, on every core: least squares (Woodham 1980) and the nearby-LED
+solve on the painting plane (Queau et al. 2018, first iteration) give the numpy estimators'
+normals to float32 rounding (checked in the tests).
+
+Dr.Jit is reached through :mod:`lightsim.mitsuba.variant`, the one place that finds a usable
+LLVM; without one (``scalar_spectral``), :func:`available` is False and callers use numpy.
+
+References
+----------
+Woodham, R. J. (1980). Photometric method for determining surface orientation from multiple
+images. Optical Engineering, 19(1), 139-144. doi:10.1117/12.7972479
+Jakob, W., Speierer, S., Roussel, N. and Vicini, D. (2022). Dr.Jit: A Just-In-Time Compiler for
+Differentiable Rendering. ACM TOG 41(4). doi:10.1145/3528223.3530099
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+
+__all__ = ["available", "woodham_fused", "nearby_plane_fused"]
+
+
+@lru_cache(maxsize=1)
+def _llvm():
+    """drjit's LLVM Float type, or None without a usable LLVM."""
+    from lightsim.mitsuba.variant import mitsuba
+
+    _, choice = mitsuba()
+    if not choice.variant.startswith("llvm"):
+        return None
+    import drjit.llvm
+
+    return drjit.llvm.Float
+
+
+def drjit_uint():
+    """drjit's LLVM UInt32 type (gather indices)."""
+    import drjit.llvm
+
+    return drjit.llvm.UInt32
+
+
+def available() -> bool:
+    """Whether the fused kernels can run here (an LLVM variant was selected)."""
+    return _llvm() is not None
+
+
+def _unit(b):
+    import drjit as dr
+
+    length = dr.sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2])
+    inverse = dr.select(length > 0, dr.rcp(length), 0.0)
+    return [v * inverse for v in b], length
+
+
+def woodham_fused(images: np.ndarray, lights: np.ndarray, mask=None):
+    """((H, W, 3) normals, (H, W, C) albedo), float32, as
+    :func:`.woodham.estimate_Woodham1980`, fused."""
+    import drjit as dr
+
+    from capture_pipeline.ps.woodham import checked_inputs
+
+    Float = _llvm()
+    images = np.asarray(images)
+    _, lights = checked_inputs(images[:, :1, :1], lights, minimum_lights=3)
+    k, h, w, c = images.shape
+    # Each frame goes in as it is laid out (pixels x channels, float32); the kernel gathers
+    # the channels, so no transposed copy is made on the host.
+    pixel = dr.arange(drjit_uint(), h * w) * c
+    observed = []
+    for j in range(k):
+        frame = Float(np.ascontiguousarray(images[j], np.float32).ravel())
+        observed.append([dr.gather(Float, frame, pixel + ch) for ch in range(c)])
+    pinv = np.linalg.pinv(lights)
+    grey = [sum(channels[1:], channels[0]) * (1.0 / c) for channels in observed]
+    b = [sum((float(pinv[i, j]) * grey[j] for j in range(1, k)), float(pinv[i, 0]) * grey[0])
+         for i in range(3)]
+    normal, length = _unit(b)
+    numerator, denominator = [Float(0.0)] * c, Float(0.0)
+    for j in range(k):
+        shading = dr.maximum(float(lights[j, 0]) * normal[0] + float(lights[j, 1]) * normal[1]
+                             + float(lights[j, 2]) * normal[2], 0.0)
+        denominator = denominator + shading * shading
+        numerator = [numerator[ch] + observed[j][ch] * shading for ch in range(c)]
+    scale = dr.select(denominator > 0, dr.rcp(denominator), 0.0)
+    albedo = [value * scale for value in numerator]
+    dr.eval(normal, albedo, length)
+    normals = np.stack([np.asarray(v) for v in normal], axis=1).reshape(h, w, 3)
+    albedo = np.stack([np.asarray(v) for v in albedo], axis=1).reshape(h, w, c)
+    valid = np.asarray(length).reshape(h, w) > 0
+    if mask is not None:
+        valid &= np.asarray(mask, bool)
+    return (np.where(valid[..., None], normals, np.float32(np.nan)),
+            np.where(valid[..., None], albedo, np.float32(np.nan)))
+
+
+def nearby_plane_fused(images: np.ndarray, positions_mm: np.ndarray, pixel_x_mm: np.ndarray,
+                       pixel_y_mm: np.ndarray, plane_z_mm: float, directions=None,
+                       anisotropy=None, intensities=None, owner=None, mask=None):
+    """((H, W, 3) normals, (H, W) albedo-like scale), float32, of (k, H, W) grey images under
+    nearby LEDs, every pixel on the plane ``z = plane_z_mm``: the first iteration of
+    :func:`.nearby.estimate_nearby`, fused (3 x 3 normal equations solved by cofactors, with
+    the same tiny ridge)."""
+    import drjit as dr
+
+    Float = _llvm()
+    images = np.asarray(images)
+    k, h, w = images.shape
+    owner = np.arange(k) if owner is None else np.asarray(owner, dtype=int)
+    n_led = len(positions_mm)
+    intensities = np.ones(n_led) if intensities is None else np.asarray(intensities, float)
+    # Irradiance factors are ~I / r^2 (1e-6 at a metre): rescaled to ~1 so that the 3 x 3
+    # determinant (their sixth power) stays far from float32's underflow. The scale depends on
+    # the rig only (distances to the plane's origin), so every band of a frame traces the same
+    # kernel and Dr.Jit compiles it once.
+    origin = np.array([0.0, 0.0, plane_z_mm])
+    typical = np.mean(intensities / np.sum((positions_mm - origin) ** 2, axis=1))
+    intensities = intensities / typical
+    x = Float(np.ascontiguousarray(np.broadcast_to(pixel_x_mm, (h, w)), np.float32).ravel())
+    y = Float(np.ascontiguousarray(np.broadcast_to(pixel_y_mm, (h, w)), np.float32).ravel())
+    vectors = [[Float(0.0)] * 3 for _ in range(k)]
+    for led in range(n_led):
+        d = [float(positions_mm[led, 0]) - x, float(positions_mm[led, 1]) - y,
+             Float(float(positions_mm[led, 2]) - plane_z_mm)]
+        r2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+        inverse_r = dr.rsqrt(r2)
+        factor = float(intensities[led]) * inverse_r * inverse_r
+        if directions is not None and anisotropy is not None and anisotropy[led] != 0:
+            axis = [float(v) for v in np.asarray(directions[led], float)
+                    / np.linalg.norm(directions[led])]
+            cosine = dr.maximum(-(axis[0] * d[0] + axis[1] * d[1] + axis[2] * d[2]) * inverse_r,
+                                0.0)
+            factor = factor * dr.power(cosine, float(anisotropy[led]))
+        image = int(owner[led])
+        vectors[image] = [vectors[image][i] + factor * d[i] * inverse_r for i in range(3)]
+    flat = np.ascontiguousarray(images.reshape(k, h * w), np.float32)
+    A = [[Float(0.0)] * 3 for _ in range(3)]
+    rhs = [Float(0.0)] * 3
+    for j in range(k):
+        observed = Float(flat[j])
+        for i in range(3):
+            rhs[i] = rhs[i] + vectors[j][i] * observed
+            for m in range(i, 3):
+                A[i][m] = A[i][m] + vectors[j][i] * vectors[j][m]
+    ridge = 1e-12 * (A[0][0] + A[1][1] + A[2][2]) + 1e-30
+    a, b_, c_ = A[0][0] + ridge, A[0][1], A[0][2]
+    d_, e, f = A[1][1] + ridge, A[1][2], A[2][2] + ridge
+    # Inverse of the symmetric [[a, b, c], [b, d, e], [c, e, f]] by cofactors.
+    c00, c01, c02 = d_ * f - e * e, c_ * e - b_ * f, b_ * e - c_ * d_
+    c11, c12, c22 = a * f - c_ * c_, b_ * c_ - a * e, a * d_ - b_ * b_
+    determinant = a * c00 + b_ * c01 + c_ * c02
+    inverse = dr.select(dr.abs(determinant) > 0, dr.rcp(determinant), 0.0)
+    solution = [(c00 * rhs[0] + c01 * rhs[1] + c02 * rhs[2]) * inverse,
+                (c01 * rhs[0] + c11 * rhs[1] + c12 * rhs[2]) * inverse,
+                (c02 * rhs[0] + c12 * rhs[1] + c22 * rhs[2]) * inverse]
+    normal, length = _unit(solution)
+    dr.eval(normal, length)
+    normals = np.stack([np.asarray(v) for v in normal], axis=1).reshape(h, w, 3)
+    scale = np.asarray(length).reshape(h, w) / np.float32(typical)
+    mask = np.ones((h, w), bool) if mask is None else np.asarray(mask, bool)
+    return (np.where(mask[..., None], normals, np.float32(np.nan)),
+            np.where(mask, scale, np.float32(np.nan)))
