@@ -60,9 +60,12 @@ def _unit(b):
     return [v * inverse for v in b], length
 
 
-def woodham_fused(images: np.ndarray, lights: np.ndarray, mask=None):
+def woodham_fused(images: np.ndarray, lights: np.ndarray, mask=None,
+                  statistics: bool = False):
     """((H, W, 3) normals, (H, W, C) albedo), float32, as
-    :func:`.woodham.estimate_Woodham1980`, fused."""
+    :func:`.woodham.estimate_Woodham1980`, fused. With ``statistics``, also the (H, W) RMS
+    re-rendering residual over images and channels and the (H, W) count of shadowed
+    observations (n . l <= 0), from the same kernel."""
     import drjit as dr
 
     from capture_pipeline.ps.woodham import checked_inputs
@@ -91,14 +94,27 @@ def woodham_fused(images: np.ndarray, lights: np.ndarray, mask=None):
         numerator = [numerator[ch] + observed[j][ch] * shading for ch in range(c)]
     scale = dr.select(denominator > 0, dr.rcp(denominator), 0.0)
     albedo = [value * scale for value in numerator]
-    dr.eval(normal, albedo, length)
-    normals = np.stack([np.asarray(v) for v in normal], axis=1).reshape(h, w, 3)
-    albedo = np.stack([np.asarray(v) for v in albedo], axis=1).reshape(h, w, c)
-    valid = np.asarray(length).reshape(h, w) > 0
+    outputs = [*normal, *albedo, length]
+    if statistics:
+        squares, shadowed = Float(0.0), Float(0.0)
+        for j in range(k):
+            cosine = (float(lights[j, 0]) * normal[0] + float(lights[j, 1]) * normal[1]
+                      + float(lights[j, 2]) * normal[2])
+            shading = dr.maximum(cosine, 0.0)
+            shadowed = shadowed + dr.select(cosine <= 0, 1.0, 0.0)
+            for ch in range(c):
+                error = albedo[ch] * shading - observed[j][ch]
+                squares = squares + error * error
+        outputs += [dr.sqrt(squares * (1.0 / (k * c))), shadowed]
+    dr.eval(outputs)
+    arrays = [np.asarray(v).reshape(h, w) for v in outputs]
+    normals, albedo = np.stack(arrays[:3], axis=2), np.stack(arrays[3:3 + c], axis=2)
+    valid = arrays[3 + c] > 0
     if mask is not None:
         valid &= np.asarray(mask, bool)
-    return (np.where(valid[..., None], normals, np.float32(np.nan)),
-            np.where(valid[..., None], albedo, np.float32(np.nan)))
+    result = (np.where(valid[..., None], normals, np.float32(np.nan)),
+              np.where(valid[..., None], albedo, np.float32(np.nan)))
+    return result + (arrays[4 + c], arrays[5 + c]) if statistics else result
 
 
 def nearby_plane_fused(images: np.ndarray, positions_mm: np.ndarray, pixel_x_mm: np.ndarray,

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import resource
 import shutil
 import time
@@ -125,19 +126,28 @@ class _Frames:
     def size(self) -> tuple[int, int]:
         return self.images[0].width, self.images[0].height
 
+    def _crop(self, index: int, top: int, rows: int) -> np.ndarray:
+        path, image = self.paths[index], self.images[index]
+        pixels = image.crop(0, top, image.width, rows).numpy()
+        if pixels.ndim == 2:
+            pixels = pixels[..., None]
+        if pixels.dtype not in (np.uint8, np.uint16):
+            raise ValueError(f"{path}: {pixels.dtype} samples; give 8- or 16-bit images")
+        return pixels[..., :3] if pixels.shape[2] >= 3 else np.repeat(pixels[..., :1], 3, 2)
+
     def band(self, top: int, rows: int) -> np.ndarray:
-        """(k, rows, W, 3) float64."""
-        out = []
-        for path, image in zip(self.paths, self.images):
-            pixels = image.crop(0, top, image.width, rows).numpy()
-            if pixels.ndim == 2:
-                pixels = pixels[..., None]
-            scale = 65535.0 if pixels.dtype == np.uint16 else 255.0
-            if pixels.dtype not in (np.uint8, np.uint16):
-                raise ValueError(f"{path}: {pixels.dtype} samples; give 8- or 16-bit images")
-            pixels = pixels[..., :3] if pixels.shape[2] >= 3 else np.repeat(pixels[..., :1], 3, 2)
-            out.append(pixels.astype(np.float64) / scale)
-        return np.stack(out)
+        """(k, rows, W, 3) float64 in [0, 1]. The frames are decoded in parallel threads
+        (libvips releases the GIL), each frame by one thread, in order."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=min(len(self.images), os.cpu_count() or 1)) as pool:
+            crops = list(pool.map(lambda index: self._crop(index, top, rows),
+                                  range(len(self.images))))
+        out = np.empty((len(crops),) + crops[0].shape, np.float64)
+        for index, pixels in enumerate(crops):
+            np.multiply(pixels, 1.0 / (65535.0 if pixels.dtype == np.uint16 else 255.0),
+                        out=out[index])
+        return out
 
 
 def _flat_means(folder: Path, names, size, progress) -> np.ndarray:
@@ -193,6 +203,13 @@ def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat
         observed = divided
         if flats is not None and flat_mode == "radiometric":
             observed = divided * flat_means / flats     # the light intensities cancel
+        if method == "ls" and fused.available() and not (flats is not None
+                                                         and flat_mode == "bias"):
+            # Normals, albedo, residual and shadow counts from one kernel.
+            normals, albedo, residual, shadowed = fused.woodham_fused(
+                observed.astype(np.float32), source["lights"], mask, statistics=True)
+            return _band_result(normals, albedo, residual, int(shadowed[mask].sum()),
+                                images, mask)
         if method == "ls" and fused.available():
             normals, albedo = fused.woodham_fused(observed.astype(np.float32),
                                                   source["lights"], mask)
@@ -215,11 +232,20 @@ def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat
     np.maximum(shading, 0.0, out=shading)
     error = shading * np.nan_to_num(albedo)[None]
     error -= observed
-    residual = np.sqrt(np.mean(np.square(error, out=error), axis=(0, 3)))
-    return {"normals": normals.astype(np.float32), "albedo": albedo.astype(np.float32),
+    # Sums over the images first and the 3 channels last: numpy reduces a short last axis slowly.
+    residual = np.sqrt(np.square(error, out=error).sum(axis=0).sum(axis=-1)
+                       / (error.shape[0] * error.shape[3]))
+    return _band_result(normals, albedo, residual,
+                        int(((shading[..., 0] <= 0) & mask[None]).sum()), images, mask)
+
+
+def _band_result(normals, albedo, residual, shadowed: int, images, mask) -> dict:
+    """One band's maps (float32, NaN / 0 outside the mask) and counts, as saved."""
+    return {"normals": normals.astype(np.float32),
+            "albedo": np.where(mask[..., None], albedo, np.nan).astype(np.float32),
             "residual": np.where(mask, residual, 0.0).astype(np.float32),
-            "shadowed": int(((shading[..., 0] <= 0) & mask[None]).sum()),
-            "saturated": int((((images >= 0.999).any(axis=3)).any(axis=0) & mask).sum())}
+            "shadowed": shadowed,
+            "saturated": int(((images.max(axis=0) >= 0.999).any(axis=-1) & mask).sum())}
 
 
 def _backend(method: str) -> str:
@@ -308,8 +334,7 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
                 continue
             images = frames.band(top, count)
             flats = None if flat_frames is None else flat_frames.band(top, count)
-            finite = np.isfinite(images).all(axis=(0, 3))
-            band_mask = mask[top:top + count] & finite
+            band_mask = mask[top:top + count]     # decoded from integers: always finite
             _save_band(path, _solve_band(source, images, flats, band_mask,
                                          slice(top, top + count), method, flat_mode,
                                          flat_means))
