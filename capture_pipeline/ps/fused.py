@@ -40,7 +40,7 @@ def _llvm():
     return drjit.llvm.Float
 
 
-def drjit_uint():
+def _uint32():
     """drjit's LLVM UInt32 type (gather indices)."""
     import drjit.llvm
 
@@ -76,7 +76,7 @@ def woodham_fused(images: np.ndarray, lights: np.ndarray, mask=None,
     k, h, w, c = images.shape
     # Each frame goes in as it is laid out (pixels x channels, float32); the kernel gathers
     # the channels, so no transposed copy is made on the host.
-    pixel = dr.arange(drjit_uint(), h * w) * c
+    pixel = dr.arange(_uint32(), h * w) * c
     observed = []
     for j in range(k):
         frame = Float(np.ascontiguousarray(images[j], np.float32).ravel())
