@@ -7,6 +7,7 @@ outputs without ``--force``).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import sys
@@ -14,6 +15,16 @@ import sys
 from lightsim.errors import EXIT_BAD_INPUT, OutputExistsError, SceneError
 
 __all__ = ["main", "build_parser"]
+
+
+@contextlib.contextmanager
+def _input_errors():
+    """A library's bad-input errors (ValueError and its subclasses, an output that exists) as
+    a SceneError: the message already names the file; ``main`` exits 2."""
+    try:
+        yield
+    except (ValueError, FileExistsError) as error:
+        raise SceneError(str(error)) from None
 
 
 def _resolution(text: str) -> tuple[int, int]:
@@ -151,11 +162,9 @@ def _cmd_abacus_sun(args) -> int:
 def _cmd_selftest(args) -> int:
     from lightsim.validate.selftest import format_table, run_selftest, to_json
 
-    try:
+    with _input_errors():
         rows = run_selftest(spp=args.spp, seed=args.seed, only=args.case,
                             progress=sys.stderr.isatty())
-    except ValueError as error:
-        raise SceneError(str(error)) from None
     print(to_json(rows) if args.json else format_table(rows))
     return 1 if any(row["status"] == "FAIL" for row in rows) else 0
 
@@ -164,10 +173,8 @@ def _cmd_validate(args) -> int:
     if args.target == "export-shader":
         from lightsim.validate.shader_export import shader_source
 
-        try:
+        with _input_errors():
             source = shader_source(args.lang)
-        except ValueError as error:
-            raise SceneError(str(error)) from None
         if args.out:
             from lightsim.atomic import write_text_atomic
 
@@ -224,25 +231,21 @@ def _cmd_compare(args) -> int:
 def _cmd_capture_integrate(args) -> int:
     from capture_pipeline.integration.io import integrate_files
 
-    try:
+    with _input_errors():
         report = integrate_files(args.normals, args.out, args.mask, args.K, args.method,
                                  args.pixel_size, args.force, args.prior, args.prior_crossover)
-    except (ValueError, FileExistsError) as error:  # InputError names the file
-        raise SceneError(str(error)) from None
     print(f"{args.out}/depth.exr: {report['method']}, {report['projection']}, "
           f"{report['pixels']} pixels in {report['seconds']:.2f} s")
     return 0
 
 
 def _cmd_capture_asset(args) -> int:
-    from capture_pipeline.asset.painting import AssetInputError, write_painting_asset
+    from capture_pipeline.asset.painting import write_painting_asset
 
-    try:
+    with _input_errors():
         report = write_painting_asset(args.maps, args.out, args.support, args.size_mm,
                                       args.ior, args.step, args.force, args.decimate,
                                       args.panel_mm, args.tiff)
-    except (AssetInputError, FileExistsError, ValueError) as error:
-        raise SceneError(str(error)) from None
     print(f"{args.out}/painting.usda\n{args.out}/painting.glb\n{report['vertices']} vertices, "
           f"{report['triangles']} triangles, ior {report['ior']}")
     return 0
@@ -252,11 +255,10 @@ def _cmd_capture_ps(args) -> int:
     from capture_pipeline.ps.io import run_photometric_stereo
 
     try:
-        report = run_photometric_stereo(args.dataset, args.out, args.method, args.force,
-                                        args.flat, args.flat_mode, args.ior, args.memory,
-                                        sys.stderr.isatty(), args.materials)
-    except (ValueError, FileExistsError) as error:
-        raise SceneError(str(error)) from None
+        with _input_errors():
+            report = run_photometric_stereo(args.dataset, args.out, args.method, args.force,
+                                            args.flat, args.flat_mode, args.ior, args.memory,
+                                            sys.stderr.isatty(), args.materials)
     except KeyboardInterrupt:
         print(f"interrupted: finished bands are kept in {args.out}/.tiles; run the same "
               "command again to resume", file=sys.stderr)
@@ -290,10 +292,8 @@ def _cmd_capture_calibrate_lights(args) -> int:
             raise SceneError("give --circle CX CY R (pixels, origin top-left) or put "
                              "circle_data.txt beside the images", file=str(beside))
         circle = np.loadtxt(beside).ravel()[:3]
-    try:
+    with _input_errors():
         lights = calibrate_lights(images, (circle[0], circle[1]), circle[2])
-    except ValueError as error:
-        raise SceneError(str(error)) from None
     text = "\n".join(" ".join(f"{v:.6f}" for v in row) for row in lights) + "\n"
     write_text_atomic(args.out, text)
     print(f"{args.out}: {len(lights)} light directions (camera frame, one per line)")
@@ -303,14 +303,11 @@ def _cmd_capture_calibrate_lights(args) -> int:
 def _cmd_capture_colour_calibrate(args) -> int:
     from capture_pipeline.colour.calibrate import calibrate_chart
     from capture_pipeline.colour.chart import parse_corners
-    from capture_pipeline.colour.raw import RawError
 
-    try:
+    with _input_errors():
         corners = parse_corners(args.chart_corners) if args.chart_corners else None
         report = calibrate_chart(args.image, args.out, args.report, corners, args.reference,
                                  args.dark, args.flat, args.transfer)
-    except (RawError, ValueError) as error:  # ChartNotFound is a ValueError
-        raise SceneError(str(error)) from None
     chosen = report["delta_e2000"][report["chosen"]]
     print(f"{args.out}: {report['chosen']} ({report['linearisation']} linearisation), mean "
           f"CIEDE2000 {chosen['mean']:.3f}, leave-one-out {chosen['loo_mean']:.3f}; chart "
