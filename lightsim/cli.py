@@ -35,19 +35,55 @@ def _resolution(text: str) -> tuple[int, int]:
     return width, height
 
 
+def _fraction(text: str) -> float:
+    """``2%`` or ``0.02``."""
+    try:
+        value = float(text[:-1]) / 100 if text.endswith("%") else float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a fraction such as 2% or 0.02")
+    return value
+
+
+def _seconds(text: str) -> float:
+    """``60``, ``60s``, ``5min``."""
+    units = {"s": 1.0, "min": 60.0, "m": 60.0, "h": 3600.0}
+    for suffix in sorted(units, key=len, reverse=True):
+        if text.endswith(suffix):
+            text, factor = text[:-len(suffix)], units[suffix]
+            break
+    else:
+        factor = 1.0
+    try:
+        return float(text) * factor
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a duration such as 60s or 5min")
+
+
 def _cmd_render(args) -> int:
-    from lightsim.render import RenderSettings, render_scene
+    from lightsim.render import QUALITY_PRESETS, RenderSettings, render_scene
     from lightsim.usd.stage import parse_variant_selections
 
-    settings = RenderSettings(spp=args.spp, resolution=args.resolution, seed=args.seed,
-                              max_depth=args.max_depth)
+    preset = QUALITY_PRESETS.get(args.quality, {})
+    noise = args.noise if args.noise is not None else preset.get("noise")
+    spp = args.spp if args.spp is not None else preset.get(
+        "spp", 65536 if (noise or args.time_budget) else 64)
+    settings = RenderSettings(spp=spp, resolution=args.resolution, seed=args.seed,
+                              max_depth=args.max_depth, noise=noise,
+                              time_budget_s=args.time_budget)
     result = render_scene(args.scene, args.out, parse_variant_selections(args.variant),
-                          args.camera, settings, force=args.force, progress=sys.stderr.isatty())
+                          args.camera, settings, force=args.force, progress=True)
     stats = result.record["luminance_cd_m2"]
+    sampling = result.record["sampling"]
     print(f"{result.exr}\n{result.png}\n{result.json}")
+    noise_text = "" if sampling["noise"] is None else f", view noise {100 * sampling['noise']:.1f}%"
     print(f"mean luminance {stats['mean']:.4g} cd/m^2 (median {stats['median']:.4g}, "
           f"p99 {stats['p99']:.4g}); {result.record['spp']} spp with "
-          f"{result.record['mitsuba_variant']} in {result.record['seconds']['render']:.1f} s")
+          f"{result.record['mitsuba_variant']} in {result.record['seconds']['render']:.1f} s"
+          f"{noise_text}" + (" (resumed)" if sampling["resumed"] else ""))
+    if sampling.get("noise_target_met") is False:
+        print(f"warning: the noise target {100 * settings.noise:.1f}% was not met "
+              f"(stopped by {sampling['stopped_because']}); raise --spp or --time-budget",
+              file=sys.stderr)
     return 0
 
 
@@ -350,6 +386,8 @@ def _cmd_capture_colour_apply(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from lightsim.render import QUALITY_PRESETS
+
     parser = argparse.ArgumentParser(prog="lightsim", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="log translation details")
     commands = parser.add_subparsers(dest="command", required=True)
@@ -360,11 +398,20 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--variant", action="append", metavar="SET=NAME",
                         help="variant selection, repeatable (e.g. lighting=night_candles)")
     render.add_argument("--camera", metavar="PRIM", help="camera prim path (default: the first)")
-    render.add_argument("--spp", type=int, default=64, help="samples per pixel (64)")
+    render.add_argument("--spp", type=int, default=None,
+                        help="samples per pixel (64; with --noise/--time-budget the cap)")
+    render.add_argument("--noise", type=_fraction, metavar="FRACTION",
+                        help="stop at this view noise (median relative standard error of "
+                             "luminance), e.g. 2%%")
+    render.add_argument("--time-budget", type=_seconds, metavar="DURATION",
+                        help="stop before rendering longer than this, e.g. 60s or 5min")
+    render.add_argument("--quality", choices=sorted(QUALITY_PRESETS),
+                        help="preset: preview (8%% noise) or final (2%%)")
     render.add_argument("--resolution", type=_resolution, metavar="WxH",
                         help="image size (default: 640 wide, the aperture's aspect)")
     render.add_argument("--seed", type=int, default=0, help="random seed (0)")
-    render.add_argument("--max-depth", type=int, default=8, help="longest path (8; -1 unbounded)")
+    render.add_argument("--max-depth", type=int, default=-1,
+                        help="longest path (-1: unbounded, ended by Russian roulette)")
     render.add_argument("--force", action="store_true", help="overwrite existing outputs")
     render.set_defaults(func=_cmd_render)
 

@@ -61,10 +61,13 @@ def painting_ids(info, translation, width: int, height: int) -> tuple[np.ndarray
     return ids, listing
 
 
-def painting_illuminance(scene_path, variants, camera, settings, ids: np.ndarray) -> np.ndarray:
-    """(H, W) float32 lux on the painted surfaces (0 elsewhere), from a white probe render."""
+def painting_illuminance(scene_path, variants, camera, settings, ids: np.ndarray,
+                         spp: int = 16) -> np.ndarray:
+    """(H, W) float32 lux on the painted surfaces (0 elsewhere), from a white probe render of
+    ``spp`` samples per pixel."""
     from lightsim.errors import SceneError
     from lightsim.mitsuba import spectra
+    from lightsim.mitsuba.interior import assemble
     from lightsim.mitsuba.variant import mitsuba
     from lightsim.usd.stage import open_stage
     from lightsim.usd.translate import sensor_dict, translate_stage
@@ -73,14 +76,14 @@ def painting_illuminance(scene_path, variants, camera, settings, ids: np.ndarray
     info = open_stage(scene_path, variants)
     translation = translate_stage(info, camera, white_paintings=True)
     height, width = ids.shape
-    scene_dict = dict(translation.scene)
-    scene_dict["integrator"] = {"type": "path", "max_depth": int(settings.max_depth)}
+    scene_dict, integrator = assemble(translation.scene, translation.portals,
+                                      settings.max_depth, settings.rr_depth)
     scene_dict["sensor"] = sensor_dict(translation.camera, width, height, 1, "box")
     try:
         scene = mi.load_dict(scene_dict)
     except RuntimeError as error:
         raise SceneError(f"Mitsuba rejected the probe scene: {error}") from None
-    spp = max(4, settings.spp // 4)
-    image = np.array(mi.render(scene, seed=int(settings.seed) + 7919, spp=spp))
+    image = np.array(mi.render(scene, seed=int(settings.seed) + 7919, spp=int(spp),
+                               integrator=integrator))
     luminance = image[..., 1] * spectra.LUMINANCE_PER_FILM_Y
     return np.where(ids > 0, np.pi * luminance, 0.0).astype(np.float32)

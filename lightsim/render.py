@@ -23,12 +23,19 @@ from lightsim.errors import OutputExistsError, SceneError
 from lightsim.exr import write_render_exr
 from lightsim.display import write_display_png
 
-__all__ = ["RenderSettings", "RenderResult", "output_name", "render_xyz", "render_channels",
-           "render_scene"]
+__all__ = ["QUALITY_PRESETS", "RenderSettings", "RenderResult", "view_noise", "output_name",
+           "render_xyz", "render_channels", "render_scene"]
 
 LOGGER = logging.getLogger(__name__)
 
 MAX_RESOLUTION = 16384
+
+
+QUALITY_PRESETS = {
+    "preview": {"noise": 0.08, "spp": 256},
+    "final": {"noise": 0.02, "spp": 16384},
+}
+"""``--quality`` presets: target view noise (fraction) and the sample cap."""
 
 
 @dataclass
@@ -38,37 +45,69 @@ class RenderSettings:
     Attributes
     ----------
     spp : int
-        Samples per pixel.
+        Samples per pixel; with ``noise`` or ``time_budget_s``, the most that are taken.
     resolution : (int, int) or None
         (width, height) in pixels; the camera aperture's aspect at 640 px wide by default.
     seed : int
         Base seed; pass k uses ``seed * 1000003 + k``.
     max_depth : int
-        Longest path (Mitsuba's ``max_depth``; -1 for unbounded).
+        Longest path (Mitsuba's ``max_depth``; -1, the default, for unbounded paths ended by
+        Russian roulette: a closed room's interreflections are not cut short).
+    rr_depth : int
+        Depth from which Russian roulette may end a path.
     pass_spp : int
-        Samples per pixel per pass (checkpoint granularity).
+        Samples per pixel per pass (checkpoint and noise-estimate granularity).
     rfilter : str
         Mitsuba reconstruction filter.
+    noise : float or None
+        Stop when the view noise (median over the lit pixels of the relative standard error of
+        luminance, estimated from the passes) reaches this fraction.
+    time_budget_s : float or None
+        Stop before a pass would end past this many seconds of rendering.
     """
 
     spp: int = 64
     resolution: tuple[int, int] | None = None
     seed: int = 0
-    max_depth: int = 8
+    max_depth: int = -1
+    rr_depth: int = 5
     pass_spp: int = 16
     rfilter: str = "gaussian"
+    noise: float | None = None
+    time_budget_s: float | None = None
 
     def validate(self):
         if self.spp < 1:
             raise SceneError(f"--spp {self.spp} must be at least 1")
         if self.max_depth == 0 or self.max_depth < -1:
             raise SceneError(f"--max-depth {self.max_depth} must be -1 or at least 1")
+        if self.rr_depth < 1:
+            raise SceneError(f"rr_depth {self.rr_depth} must be at least 1")
         if self.resolution is not None:
             w, h = self.resolution
             if not (1 <= w <= MAX_RESOLUTION and 1 <= h <= MAX_RESOLUTION):
                 raise SceneError(f"--resolution {w}x{h} must be within 1..{MAX_RESOLUTION}")
         if not 0 <= self.seed < 2**31:
             raise SceneError(f"--seed {self.seed} must be within 0..2^31-1")
+        if self.noise is not None and not (np.isfinite(self.noise) and 0 < self.noise < 1):
+            raise SceneError(f"--noise {self.noise:g} must be a fraction within (0, 1), "
+                             "e.g. 2% or 0.02")
+        if self.time_budget_s is not None and not (np.isfinite(self.time_budget_s)
+                                                   and self.time_budget_s > 0):
+            raise SceneError(f"--time-budget {self.time_budget_s:g} s must be positive")
+
+    @property
+    def adaptive(self) -> bool:
+        return self.noise is not None or self.time_budget_s is not None
+
+
+def view_noise(mean: np.ndarray, stderr: np.ndarray) -> float:
+    """Median relative standard error over the lit pixels (mean above 1e-3 of the view's
+    mean): the view noise that ``--noise`` aims at."""
+    lit = mean > 1e-3 * max(float(np.mean(mean)), 1e-30)
+    if not lit.any():
+        return float("inf")
+    return float(np.median(stderr[lit] / mean[lit]))
 
 
 @dataclass
@@ -103,15 +142,6 @@ def _versions() -> dict:
     return found
 
 
-def _progress(total: int, enabled: bool):
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeElapsedColumn, TimeRemainingColumn)
-
-    return Progress(TextColumn("rendering"), BarColumn(), MofNCompleteColumn(),
-                    TextColumn("spp"), TimeElapsedColumn(), TimeRemainingColumn(),
-                    disable=not enabled, transient=False)
-
-
 def render_xyz(scene_path, variants: dict | None = None, camera: str | None = None,
                settings: RenderSettings | None = None, progress: bool = False,
                checkpoint: Path | None = None, on_pass=None):
@@ -127,13 +157,42 @@ def render_xyz(scene_path, variants: dict | None = None, camera: str | None = No
     return channels[..., :3], record
 
 
+def _input_digest(scene_path, info) -> str:
+    """sha256 of the scene file and every layer and asset it uses (textures included), so that
+    a checkpoint of a changed input is never resumed."""
+    digest = hashlib.sha256()
+    paths = {str(Path(scene_path).resolve())}
+    for layer in info.stage.GetUsedLayers():
+        if layer.realPath:
+            paths.add(layer.realPath)
+        for asset in layer.GetCompositionAssetDependencies() if hasattr(
+                layer, "GetCompositionAssetDependencies") else ():
+            paths.add(str(asset))
+    for prim in info.stage.Traverse():
+        for attribute in prim.GetAttributes():
+            value = attribute.Get() if attribute.GetTypeName() == "asset" else None
+            if value is not None and getattr(value, "resolvedPath", ""):
+                paths.add(value.resolvedPath)
+    for path in sorted(paths):
+        digest.update(path.encode())
+        try:
+            digest.update(Path(path).read_bytes())
+        except OSError:
+            digest.update(b"<unreadable>")
+    return digest.hexdigest()
+
+
 def render_channels(scene_path, variants: dict | None = None, camera: str | None = None,
                     settings: RenderSettings | None = None, progress: bool = False,
                     checkpoint: Path | None = None, on_pass=None, vision: bool = True):
-    """Render a USD file to absolute vision channels (``lightsim.mitsuba.film``).
+    """Render a USD file to absolute vision channels (``lightsim.mitsuba.film``), in one pass
+    over the scene per batch of samples.
 
-    With ``vision`` False only X, Y, Z are rendered (the other channels stay zero), at half
-    the cost.
+    With ``vision`` False only X, Y, Z are rendered (Mitsuba's ``hdrfilm``; the other channels
+    stay zero). With ``settings.noise`` or ``settings.time_budget_s`` the render stops when the
+    view noise reaches the target or the budget would be exceeded, whichever comes first
+    (``settings.spp`` stays the cap). Stages with ``PortalLight`` openings are rendered with
+    :mod:`lightsim.mitsuba.interior`.
 
     Parameters
     ----------
@@ -145,22 +204,27 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
         Camera prim path.
     settings : RenderSettings, optional
     progress : bool
-        Show a progress bar.
+        Show progress (a bar on a terminal, a line every few seconds otherwise).
     checkpoint : Path, optional
-        File to save the running sum to after each pass, and to resume from.
+        File to save the running sums to after each pass, and to resume from; it carries a
+        digest of the scene, every layer and asset it uses, and the settings.
     on_pass : callable, optional
         ``on_pass(xyz_cd_m2, spp)`` with each pass's own (H, W, 3) XYZ image, e.g. to estimate
         the Monte Carlo variance from independent passes.
 
     Returns
     -------
-    channels : (H, W, 7) float32
-        ``VISION_CHANNELS``: X, Y, Z (cd/m^2 scale), scotopic Y (scotopic cd/m^2), cone L, M, S.
+    channels : (H, W, 8) float32
+        ``VISION_CHANNELS`` (X, Y, Z in cd/m^2, scotopic Y in scotopic cd/m^2, cone L, M, S),
+        then the standard error of Y (cd/m^2, from the spread of the passes; 0 with one pass).
     record : dict
-        Provenance and translation facts.
+        Provenance, translation facts and the sampling outcome (``sampling``).
     """
-    from lightsim.mitsuba.film import VISION_CHANNELS, vision_film, vision_sensitivities
+    from lightsim.mitsuba.film import VISION_CHANNELS, channels_film
+    from lightsim.mitsuba.interior import assemble
+    from lightsim.mitsuba.spectra import LUMINANCE_PER_FILM_Y
     from lightsim.mitsuba.variant import mitsuba
+    from lightsim.progress import PassProgress
     from lightsim.usd.stage import open_stage
     from lightsim.usd.translate import sensor_dict, translate_stage
 
@@ -171,14 +235,17 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
     info = open_stage(scene_path, variants)
     translation = translate_stage(info, camera)
     width, height = settings.resolution or translation.camera.default_resolution()
-    scene_dict = dict(translation.scene)
-    scene_dict["integrator"] = {"type": "path", "max_depth": int(settings.max_depth)}
-    scene_dict["sensor_0_xyz"] = sensor_dict(translation.camera, width, height,
-                                             settings.pass_spp, settings.rfilter)
+    try:
+        scene_dict, integrator = assemble(translation.scene, translation.portals,
+                                          settings.max_depth, settings.rr_depth)
+    except ValueError as error:
+        raise SceneError(str(error), file=str(scene_path)) from None
     if vision:
-        scene_dict["sensor_1_vision"] = sensor_dict(
-            translation.camera, width, height, settings.pass_spp, settings.rfilter,
-            film=vision_film(width, height, settings.rfilter))
+        film, efficacies = channels_film(width, height, settings.rfilter)
+    else:
+        film, efficacies = None, np.array([LUMINANCE_PER_FILM_Y] * 3)
+    scene_dict["sensor"] = sensor_dict(translation.camera, width, height, settings.pass_spp,
+                                       settings.rfilter, film=film)
     try:
         scene = mi.load_dict(scene_dict)
     except RuntimeError as error:
@@ -187,42 +254,89 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
     t_translate = time.perf_counter() - t0
 
     key = hashlib.sha256(json.dumps(
-        [str(Path(scene_path).resolve()), os.stat(scene_path).st_mtime_ns, variants or {},
-         camera, settings.__dict__, choice.variant, vision], sort_keys=True,
-        default=str).encode()
-    ).hexdigest()
-    efficacies = vision_sensitivities()[1]
-    total = np.zeros((height, width, len(VISION_CHANNELS)), dtype=np.float64)
-    done = 0
+        [_input_digest(scene_path, info), variants or {}, camera, settings.__dict__,
+         choice.variant, vision], sort_keys=True, default=str).encode()).hexdigest()
+    n_channels = len(VISION_CHANNELS)
+    total = np.zeros((height, width, n_channels), dtype=np.float64)
+    total_y2 = np.zeros((height, width), dtype=np.float64)
+    done = passes = 0
+    resumed = False
     if checkpoint is not None and checkpoint.is_file():
-        with np.load(checkpoint) as saved:
-            if str(saved["key"]) == key and saved["sum"].shape == total.shape:
-                total, done = saved["sum"].astype(np.float64), int(saved["spp"])
-                LOGGER.info("resuming %s at %d/%d spp", checkpoint, done, settings.spp)
+        try:
+            with np.load(checkpoint) as saved:
+                if str(saved["key"]) == key and saved["sum"].shape == total.shape:
+                    total, total_y2 = saved["sum"].astype(np.float64), saved["sum_y2"]
+                    done, passes, resumed = int(saved["spp"]), int(saved["passes"]), True
+                    LOGGER.warning("resuming %s at %d spp", checkpoint, done)
+                else:
+                    LOGGER.warning("discarding %s: the scene, its assets or the settings "
+                                   "changed since it was written", checkpoint)
+        except (OSError, KeyError, ValueError) as error:
+            LOGGER.warning("discarding unreadable checkpoint %s (%s)", checkpoint, error)
+
+    def noise_now():
+        if passes < 2:
+            return None
+        mean = total[..., 1] / done * efficacies[1]
+        variance = np.maximum(total_y2 / done - mean**2, 0.0) * passes / (passes - 1)
+        return view_noise(mean, np.sqrt(variance / passes))
+
+    stopped = "spp"
     t1 = time.perf_counter()
-    with _progress(settings.spp, progress) as bar:
-        task = bar.add_task("render", total=settings.spp, completed=done)
-        pass_index = done // max(settings.pass_spp, 1)
+    pass_seconds = None
+    with PassProgress(settings.spp, done, progress) as bar:
         while done < settings.spp:
+            noise = noise_now()
+            if settings.noise is not None and noise is not None and passes >= 4 \
+                    and noise <= settings.noise:
+                stopped = "noise"
+                break
             count = min(settings.pass_spp, settings.spp - done)
-            seed = int(settings.seed * 1000003 + pass_index) % 2**32
-            image = np.array(mi.render(scene, seed=seed, spp=int(count), sensor=0),
-                             dtype=np.float64)[..., :3]
-            total[..., :3] += image * count
-            if vision:
-                bands = np.array(mi.render(scene, seed=seed, spp=int(count), sensor=1),
-                                 dtype=np.float64)
-                total[..., 3:] += bands[..., :len(VISION_CHANNELS) - 3] * count
+            if settings.time_budget_s is not None and pass_seconds is not None and \
+                    time.perf_counter() - t1 + pass_seconds * count > settings.time_budget_s:
+                stopped = "time budget"
+                break
+            seed = int(settings.seed * 1000003 + passes) % 2**32
+            bar.start_pass(count)
+            t_pass = time.perf_counter()
+            image = np.array(mi.render(scene, seed=seed, spp=int(count), integrator=integrator),
+                             dtype=np.float64)[..., :n_channels if vision else 3]
+            pass_seconds = (time.perf_counter() - t_pass) / count
+            total[..., :image.shape[-1]] += image * count
+            y = image[..., 1] * efficacies[1]
+            total_y2 += y * y * count
             if on_pass is not None:
                 on_pass(image[..., :3] * efficacies[:3], count)
             done += count
-            pass_index += 1
+            passes += 1
+            bar.end_pass(done, noise_now())
             if checkpoint is not None and done < settings.spp:
                 with atomic_path(checkpoint, suffix=".npz") as tmp:
-                    np.savez(tmp, sum=total, spp=done, key=key)
-            bar.update(task, completed=done)
+                    np.savez(tmp, sum=total, sum_y2=total_y2, spp=done, passes=passes, key=key)
     t_render = time.perf_counter() - t1
-    channels = (total / settings.spp * efficacies).astype(np.float32)
+    scale = np.ones(n_channels)
+    scale[:len(efficacies)] = efficacies
+    channels = (total / done * scale).astype(np.float32)
+    mean_y = channels[..., 1].astype(np.float64)
+    if passes >= 2:
+        variance = np.maximum(total_y2 / done - mean_y**2, 0.0) * passes / (passes - 1)
+        stderr = np.sqrt(variance / passes)
+    else:
+        stderr = np.zeros_like(mean_y)
+    channels = np.concatenate([channels, stderr[..., None].astype(np.float32)], axis=2)
+    achieved = view_noise(mean_y, stderr) if passes >= 2 else None
+    sampling = {"spp": int(done), "passes": int(passes), "stopped_because": stopped,
+                "resumed": resumed, "noise_statistic": "median over lit pixels of the "
+                "relative standard error of luminance (from the spread of the passes)",
+                "noise": achieved, "noise_target": settings.noise,
+                "time_budget_s": settings.time_budget_s}
+    if settings.noise is not None:
+        sampling["noise_target_met"] = bool(achieved is not None and achieved <= settings.noise)
+        if not sampling["noise_target_met"]:
+            LOGGER.warning("noise target %.1f%% not met: %s after %d spp (%s)",
+                           100 * settings.noise,
+                           "unknown" if achieved is None else f"{100 * achieved:.1f}%", done,
+                           stopped)
     xyz = channels[..., :3]
     luminance = xyz[..., 1]
     record = {
@@ -231,10 +345,12 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
         "camera": translation.camera.prim_path,
         "resolution": [int(width), int(height)],
         "fov_x_deg": float(translation.camera.fov_x_deg),
-        "spp": int(settings.spp),
+        "spp": int(done),
         "seed": int(settings.seed),
         "max_depth": int(settings.max_depth),
-        "integrator": "path",
+        "rr_depth": int(settings.rr_depth),
+        "integrator": "path" if integrator is None else "lightsim interior (portals)",
+        "sampling": sampling,
         "mitsuba_variant": choice.variant,
         "llvm": choice.llvm_path,
         "versions": _versions(),
@@ -273,7 +389,8 @@ def _painting_channels(scene_path, variants, camera, settings, record) -> dict:
     record["paintings"] = listing
     if not listing:
         return {}
-    illuminance = painting_illuminance(scene_path, variants, camera, settings, ids)
+    illuminance = painting_illuminance(scene_path, variants, camera, settings, ids,
+                                       spp=max(4, min(record["spp"] // 4, 256)))
     for entry in listing:
         mask = ids == entry["id"]
         entry["illuminance_lx"] = {"mean": float(illuminance[mask].mean()),
@@ -314,7 +431,8 @@ def render_scene(scene_path, out_dir, variants: dict | None = None, camera: str 
     provenance = {k: record[k] for k in ("scene", "variants", "camera", "resolution",
                                          "fov_x_deg", "spp", "seed", "max_depth",
                                          "mitsuba_variant", "versions")}
-    write_render_exr(paths["exr"], xyz, provenance, vision=channels[..., 3:], extra=extra)
+    extra["Y.stderr"] = channels[..., 7]
+    write_render_exr(paths["exr"], xyz, provenance, vision=channels[..., 3:7], extra=extra)
     from lightsim.exr import xyz_to_rec709
 
     record["display"] = write_display_png(paths["png"], xyz_to_rec709(xyz), xyz[..., 1],

@@ -353,7 +353,7 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
         ``{painting name: asset path}`` to reference captured paintings instead of placeholders
         (paths relative to the .usda).
     """
-    from pxr import Gf, Kind, Sdf, Usd, UsdGeom
+    from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdLux
 
     from lightsim.atomic import atomic_path
     from scenes.textures import write_textures
@@ -427,6 +427,14 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
 
     # Window with shutters hinged outside the reveal.
     window = UsdGeom.Xform.Define(stage, "/Camerino/Window")
+    # The opening at the reveal's outer face, for renderers that sample daylight through it;
+    # light enters along its local -Z (west), so its +Z faces out (east).
+    portal = UsdLux.PortalLight.Define(stage, "/Camerino/Window/Portal")
+    portal.CreateWidthAttr(float(z1 - z0))
+    portal.CreateHeightAttr(float(y1 - y0))
+    portal_api = UsdGeom.XformCommonAPI(portal)
+    portal_api.SetTranslate((w + reveal, (y0 + y1) / 2, 0.0))
+    portal_api.SetRotate((0.0, 90.0, 0.0))
     hinge_x = w + reveal + 0.02
     for side, hinge_z, extent in (("North", z0 - 0.04, +1), ("South", z1 + 0.04, -1)):
         UsdGeom.Xform.Define(stage, f"/Camerino/Window/Shutter{side}")

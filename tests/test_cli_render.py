@@ -43,7 +43,8 @@ def test_render_writes_exr_png_json_with_provenance(plane_scene, tmp_path, capsy
     names = sorted(p.name for p in out.iterdir())
     assert names == ["plane.exr", "plane.json", "plane.png"]  # no temporary files left
     channels, header = read_render_exr(out / "plane.exr")
-    assert set(channels) == set("XYZRGB") | {"scotopic.Y", "cone.L", "cone.M", "cone.S"}
+    assert set(channels) == set("XYZRGB") | {"scotopic.Y", "cone.L", "cone.M", "cone.S",
+                                             "Y.stderr"}
     # The light is D65-white: scotopic / photopic = the S/P ratio of D65, 2.46.
     assert channels["scotopic.Y"].mean() / channels["Y"].mean() == pytest.approx(2.46, rel=0.02)
     assert min(channels[f"cone.{c}"].mean() for c in "LMS") > 0
@@ -229,3 +230,42 @@ def test_painting_mask_and_illuminance_channels(tmp_path):
     ids, illuminance = channels["painting.id"], channels["painting.E"]
     assert ids[16, 16] == 1 and ids[0, 0] == 0  # the corner sees the frame or nothing
     assert float(illuminance[15:17, 15:17].mean()) == pytest.approx(100.0, rel=0.03)
+
+
+def test_noise_target_stops_the_render_and_its_standard_error_is_honest(plane_scene, tmp_path):
+    """``--noise``: the render stops once the view noise is reached, and the Y.stderr channel
+    predicts the spread between two independent renders (normalised RMS difference near 1)."""
+    renders = []
+    for seed in (1, 2):
+        out = tmp_path / f"seed{seed}"
+        assert main(["render", str(plane_scene), "--out", str(out), "--noise", "3%",
+                     "--resolution", "24x16", "--seed", str(seed)]) == 0
+        record = json.loads((out / "plane.json").read_text())
+        sampling = record["sampling"]
+        assert sampling["stopped_because"] == "noise" and sampling["noise_target_met"]
+        assert sampling["noise"] <= 0.03 and sampling["passes"] >= 4
+        channels, _ = read_render_exr(out / "plane.exr")
+        renders.append(channels)
+        relative = channels["Y.stderr"] / channels["Y"]
+        assert np.median(relative) == pytest.approx(sampling["noise"], rel=1e-3)
+    a, b = renders
+    z = (a["Y"] - b["Y"]) / np.sqrt(a["Y.stderr"] ** 2 + b["Y.stderr"] ** 2)
+    assert 0.7 < float(np.sqrt(np.mean(z**2))) < 1.4
+
+
+def test_noise_target_out_of_reach_says_so(plane_scene, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["render", str(plane_scene), "--out", str(out), "--noise", "0.01%",
+                 "--time-budget", "2s", "--resolution", "12x8"]) == 0
+    sampling = json.loads((out / "plane.json").read_text())["sampling"]
+    assert sampling["noise_target_met"] is False
+    assert sampling["stopped_because"] == "time budget"
+    assert "not met" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("flag, value", [("--noise", "0"), ("--noise", "150%"),
+                                         ("--noise", "nan"), ("--time-budget", "-1s")])
+def test_bad_noise_or_budget_is_refused(plane_scene, tmp_path, flag, value):
+    out = tmp_path / "out"
+    assert main(["render", str(plane_scene), "--out", str(out), f"{flag}={value}"]) == 2
+    assert not out.exists() or not any(out.iterdir())

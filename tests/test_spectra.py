@@ -7,8 +7,23 @@ from lightsim.mitsuba import spectra
 
 
 def test_film_y_to_luminance_constant():
-    # 683 lm/W times the integral of the CIE 1931 ybar over 360-830 nm (106.857 nm).
-    assert spectra.LUMINANCE_PER_FILM_Y == pytest.approx(683 * 106.857, rel=1e-5)
+    """Mitsuba's hdrfilm divides Y by its own ybar integral (106.7502593): film Y of a flat
+    spectrum seen directly, times LUMINANCE_PER_FILM_Y, is its CIE luminance to 0.03 %
+    (colour's 106.857 as the factor would read 0.1 % high)."""
+    from lightsim.mitsuba.variant import mitsuba
+
+    mi, _ = mitsuba()
+    scene = mi.load_dict({
+        "type": "scene", "integrator": {"type": "path", "max_depth": 1},
+        "sky": {"type": "constant", "radiance": {"type": "uniform",
+                                                                   "value": 1.0}},
+        "sensor": {"type": "perspective",
+                   "film": {"type": "hdrfilm", "width": 64, "height": 64, "pixel_format": "xyz",
+                            "rfilter": {"type": "box"}},
+                   "sampler": {"type": "independent", "sample_count": 256}}})
+    film_y = float(np.array(mi.render(scene))[..., 1].mean())
+    flat = spectra.luminance(np.ones(spectra.WAVELENGTHS_NM.shape))  # 683 * 106.857 (CIE table)
+    assert film_y * spectra.LUMINANCE_PER_FILM_Y == pytest.approx(flat, rel=3e-4)
 
 
 @pytest.mark.parametrize("rgb", [(1, 1, 1), (1, 0.2, 0.1), (0.0, 0.0, 1.0)])

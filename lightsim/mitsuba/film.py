@@ -33,7 +33,8 @@ import numpy as np
 
 from lightsim.mitsuba.spectra import K_M, WAVELENGTHS_NM, cmfs_xyz
 
-__all__ = ["K_M_SCOTOPIC", "VISION_CHANNELS", "vision_sensitivities", "xyz_film", "vision_film"]
+__all__ = ["K_M_SCOTOPIC", "VISION_CHANNELS", "vision_sensitivities", "xyz_film", "vision_film",
+           "channels_film"]
 
 K_M_SCOTOPIC = 1700.0
 """Scotopic maximum luminous efficacy, lm/W."""
@@ -62,19 +63,29 @@ def vision_sensitivities() -> tuple[np.ndarray, np.ndarray]:
     return np.clip(np.nan_to_num(curves), 0.0, None), efficacies
 
 
+def channels_film(width: int, height: int, rfilter: str = "gaussian") -> tuple[dict, np.ndarray]:
+    """(a ``specfilm`` with all of ``VISION_CHANNELS`` as bands, (7,) scale factors from its
+    values to the absolute channels). Each band is the integral of L times its curve, so X, Y,
+    Z scale by K_m exactly: no film normalisation enters."""
+    _, efficacies = vision_sensitivities()
+    return vision_film(width, height, rfilter, first=0), np.array(
+        [K_M] * 3 + list(efficacies[3:]))
+
+
 def xyz_film(width: int, height: int, rfilter: str = "gaussian") -> dict:
     """Mitsuba's spectral ``hdrfilm`` in XYZ (film Y = integral(ybar L) / integral(ybar))."""
     return {"type": "hdrfilm", "width": int(width), "height": int(height),
             "pixel_format": "xyz", "component_format": "float32", "rfilter": {"type": rfilter}}
 
 
-def vision_film(width: int, height: int, rfilter: str = "gaussian") -> dict:
-    """A Mitsuba ``specfilm`` with one band per vision channel after X, Y, Z."""
+def vision_film(width: int, height: int, rfilter: str = "gaussian", first: int = 3) -> dict:
+    """A Mitsuba ``specfilm`` with one band per vision channel from ``VISION_CHANNELS[first]``
+    (3: the bands after X, Y, Z; 0: all seven, so that one pass renders every channel)."""
     curves, _ = vision_sensitivities()
     wavelengths = ", ".join(f"{w:g}" for w in WAVELENGTHS_NM)
     film = {"type": "specfilm", "width": int(width), "height": int(height),
             "component_format": "float32", "rfilter": {"type": rfilter}}
-    for index, (name, curve) in list(enumerate(zip(VISION_CHANNELS, curves)))[3:]:
+    for index, (name, curve) in list(enumerate(zip(VISION_CHANNELS, curves)))[first:]:
         film[f"band{index:02d}_{name.replace('.', '_')}"] = {
             "type": "irregular", "wavelengths": wavelengths,
             "values": ", ".join(f"{v:.6g}" for v in curve)}

@@ -26,6 +26,7 @@ __all__ = [
     "K_M",
     "WAVELENGTHS_NM",
     "LUMINANCE_PER_FILM_Y",  # noqa: F822 (computed on first access, see __getattr__)
+    "MI_CIE_Y_INTEGRAL",
     "cmfs_xyz",
     "luminance",
     "luminance_of",
@@ -58,8 +59,14 @@ def _integrate(values: np.ndarray) -> np.ndarray:
     return np.trapezoid(values, WAVELENGTHS_NM, axis=-1)
 
 
+MI_CIE_Y_INTEGRAL = 106.7502593
+"""Mitsuba's own integral of ybar, by which ``hdrfilm`` divides Y (``MI_CIE_Y_NORMALIZATION``
+= 1 / 106.7502593 in include/mitsuba/core/spectrum.h). colour-science's 1 nm table integrates
+to 106.857: using it would read 0.1 % high (measured on an integrating sphere)."""
+
+
 def _luminance_per_film_y() -> float:
-    return K_M * float(_integrate(cmfs_xyz()[:, 1]))
+    return K_M * MI_CIE_Y_INTEGRAL
 
 
 def luminance(radiance: np.ndarray) -> np.ndarray:

@@ -21,7 +21,8 @@ from lightsim.usd.lights import LIGHT_TYPES, LightTranslator
 from lightsim.usd.materials import MaterialTranslator
 from lightsim.usd.stage import StageInfo, world_matrix
 
-__all__ = ["PAINTING_ATTRIBUTE", "Translation", "painting_of", "translate_stage", "sensor_dict"]
+__all__ = ["PAINTING_ATTRIBUTE", "Translation", "painting_of", "read_portal", "translate_stage",
+           "sensor_dict"]
 
 LOGGER = logging.getLogger(__name__)
 
@@ -42,6 +43,8 @@ class Translation:
         One entry per emitter: prim, Mitsuba type, photometric quantity and unit.
     counts : dict
         Number of shapes, triangles and emitters.
+    portals : list of lightsim.mitsuba.interior.Portal
+        The stage's ``PortalLight`` openings, in metres (see :func:`read_portal`).
     """
 
     scene: dict
@@ -49,6 +52,7 @@ class Translation:
     warnings: list = field(default_factory=list)
     lights: list = field(default_factory=list)
     counts: dict = field(default_factory=dict)
+    portals: list = field(default_factory=list)
 
 
 def _mesh_object(mi, name, mesh, bsdf, emitter=None):
@@ -90,6 +94,29 @@ def painting_of(prim) -> str | None:
     return None
 
 
+def read_portal(prim, matrix):
+    """A ``UsdLux.PortalLight`` as a :class:`lightsim.mitsuba.interior.Portal`: the rectangle
+    ``inputs:width`` x ``inputs:height`` in its local XY plane; light enters along its local -Z,
+    so +Z points out of the room."""
+    from lightsim.mitsuba.interior import Portal
+
+    width = prim.GetAttribute("inputs:width").Get()
+    height = prim.GetAttribute("inputs:height").Get()
+    width = 1.0 if width is None else float(width)
+    height = 1.0 if height is None else float(height)
+    if not (np.isfinite(width) and np.isfinite(height) and width > 0 and height > 0):
+        raise SceneError(f"PortalLight size {width} x {height} must be positive",
+                         prim_path=str(prim.GetPath()))
+    centre = matrix[3, :3]
+    half_u, half_v = matrix[0, :3] * width / 2, matrix[1, :3] * height / 2
+    outward = np.cross(half_u, half_v)
+    if np.linalg.norm(outward) == 0:
+        raise SceneError("PortalLight transform is degenerate", prim_path=str(prim.GetPath()))
+    outward = outward / np.linalg.norm(outward)
+    as_tuple = lambda v: tuple(float(c) for c in v)  # noqa: E731
+    return Portal(as_tuple(centre), as_tuple(half_u), as_tuple(half_v), as_tuple(outward))
+
+
 def translate_stage(info: StageInfo, camera_path: str | None = None,
                     white_paintings: bool = False) -> Translation:
     """Translate the composed stage of ``info``.
@@ -127,6 +154,7 @@ def translate_stage(info: StageInfo, camera_path: str | None = None,
     scene: dict = {"type": "scene"}
     white = mi.load_dict({"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": 1.0}})
     n_triangles = n_shapes = n_emitters = 0
+    portals = []
     for prim in stage.Traverse(Usd.TraverseInstanceProxies()):
         imageable = UsdGeom.Imageable(prim)
         if imageable and str(imageable.ComputeVisibility()) == UsdGeom.Tokens.invisible:
@@ -135,6 +163,9 @@ def translate_stage(info: StageInfo, camera_path: str | None = None,
             continue
         type_name = str(prim.GetTypeName())
         key = f"{len(scene):05d}:{prim.GetPath()}"
+        if type_name == "PortalLight":
+            portals.append(read_portal(prim, world_matrix(xform_cache, prim, info)))
+            continue
         if type_name in LIGHT_TYPES:
             matrix = world_matrix(xform_cache, prim, info)
             scene[key] = LIGHT_TYPES[type_name](lights, prim, matrix)
@@ -179,7 +210,8 @@ def translate_stage(info: StageInfo, camera_path: str | None = None,
         LOGGER.warning("%s: the stage has no lights; the image will be black", info.path)
     return Translation(scene=scene, camera=camera, warnings=warnings, lights=lights.report,
                        counts={"shapes": n_shapes, "triangles": n_triangles,
-                               "emitters": n_emitters})
+                               "emitters": n_emitters, "portals": len(portals)},
+                       portals=portals)
 
 
 def sensor_dict(camera: CameraView, width: int, height: int, spp: int, rfilter: str = "gaussian",

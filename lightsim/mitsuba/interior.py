@@ -1,0 +1,369 @@
+"""A path tracer for interiors lit through openings: portals for the sky, the sun through them.
+
+A room lit by daylight is seen through its windows. Mitsuba's ``path`` integrator samples the
+whole sky and the whole sun at every vertex: from inside, nearly all those samples are blocked
+by the walls, and the sun's light reaches most of the room only after it has struck the floor
+through the window, a small patch found by chance. This integrator is ``path`` (unidirectional,
+next-event estimation with multiple importance sampling, Russian roulette) plus two estimators
+for daylight entering through rectangular *portals* (``UsdLux.PortalLight``):
+
+* **sky through a portal**: at every vertex a point is drawn uniformly on a portal and the sky
+  is evaluated in that direction, combined by the power heuristic with BSDF sampling of the
+  rays that escape (the portal's solid-angle density is computed for each escaping ray);
+* **sun through a portal**: a point ``w`` is drawn uniformly on a portal and the sun ray through
+  it is followed into the room to the surface point ``y`` it lights. Parallel rays make
+  ``y``'s density ``cos(theta_y) / (A cos(theta_w))``, so the light ``y`` reflects to a vertex
+  ``x`` is estimated as ``f_x f_y G(x, y) E_sun A cos(theta_w)``: every vertex is connected to
+  the sunlit patch (the sun's flux through the window), not to the sun. The sun itself is
+  sampled directly only at the camera's first hit and at vertices outside the room (beyond a
+  portal's plane), the paths that the patch estimator cannot make; together the two count each
+  sun path exactly once.
+
+The sun is the sky model's sun integrated over its disk (``E_sun``, W m^-2 nm^-1 normal to its
+direction), treated as a directional source: its 0.53 deg penumbra is not resolved.
+Perfectly specular (delta) surfaces do not relay the sunlit patch (nothing in a painted room
+is a mirror); rooms are assumed closed but for their portals, and a point beyond any portal's
+plane counts as outside.
+
+Without portals the integrator is Mitsuba's ``path`` with the same estimators and roulette.
+
+References
+----------
+Veach, E. and Guibas, L. J. (1995). Optimally combining sampling techniques for Monte Carlo
+rendering. SIGGRAPH 95, 419-428. doi:10.1145/218380.218498
+Pharr, M., Jakob, W. and Humphreys, G. (2023). Physically Based Rendering, 4th edition, section
+12.5 (portal-guided environment lights). MIT Press. ISBN 9780262048026
+Bitterli, B., Novak, J. and Jarosz, W. (2015). Portal-masked environment map sampling. Computer
+Graphics Forum, 34(4), 13-19. doi:10.1111/cgf.12674
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lightsim.mitsuba.variant import mitsuba as _mitsuba
+
+# Imported after the variant (and libLLVM) is chosen; dr.syntax needs module-level names.
+mi, _ = _mitsuba()
+import drjit as dr  # noqa: E402
+
+__all__ = ["Portal", "Daylight", "SUN_SAMPLING_WAVELENGTHS_NM", "ENVIRONMENT_TYPES", "sun_irradiance",
+           "daylight_from_emitter", "assemble",
+           "interior_integrator"]
+
+
+@dataclass(frozen=True)
+class Portal:
+    """A rectangular opening: ``centre`` (3,) m, half-edge vectors ``half_u``, ``half_v`` (3,) m
+    spanning it, ``outward`` (3,) unit normal pointing out of the room."""
+
+    centre: tuple
+    half_u: tuple
+    half_v: tuple
+    outward: tuple
+
+    @property
+    def area_m2(self) -> float:
+        return float(4.0 * np.linalg.norm(np.cross(self.half_u, self.half_v)))
+
+
+@dataclass
+class Daylight:
+    """What the integrator needs of the daylight: ``sky`` (a Mitsuba emitter object without the
+    sun), ``sun_direction`` (3,) unit vector towards the sun (or None) and ``sun_irradiance``
+    (a Mitsuba spectrum texture: W m^-2 nm^-1 on a plane normal to the sun)."""
+
+    sky: object
+    sun_direction: tuple | None = None
+    sun_irradiance: object = None
+
+
+SUN_SAMPLING_WAVELENGTHS_NM = np.arange(360.0, 831.0, 5.0)
+"""Wavelengths at which the sun's disk is integrated (the sky model ends at 720 nm)."""
+
+
+def sun_irradiance(sun_emitter, direction, half_width_rad: float = 0.006, n: int = 160):
+    """(len(SUN_SAMPLING_WAVELENGTHS_NM),) W m^-2 nm^-1: a sun-only emitter's radiance
+    integrated over a square of directions (gnomonic grid, ``n`` x ``n``) around ``direction``,
+    on a plane normal to it. The half-width (0.34 deg) covers the 0.27 deg solar disk."""
+    s = np.asarray(direction, float) / np.linalg.norm(direction)
+    t1 = np.cross(s, [0.0, 0.0, 1.0] if abs(s[2]) < 0.9 else [1.0, 0.0, 0.0])
+    t1 /= np.linalg.norm(t1)
+    t2 = np.cross(s, t1)
+    step = 2 * half_width_rad / n
+    a, b = np.meshgrid((np.arange(n) + 0.5) * step - half_width_rad,
+                       (np.arange(n) + 0.5) * step - half_width_rad)
+    dirs = s[None] + a.reshape(-1, 1) * t1 + b.reshape(-1, 1) * t2
+    norm = np.linalg.norm(dirs, axis=1)
+    dirs /= norm[:, None]
+    # d(omega) = da db / (1 + a^2 + b^2)^(3/2); the plane normal to s sees cos = 1 / norm.
+    weight = step * step / norm**3 / norm
+    si = dr.zeros(mi.SurfaceInteraction3f, len(dirs))
+    si.wi = mi.Vector3f(*(-dirs.T))
+    values = []
+    for group in np.array_split(SUN_SAMPLING_WAVELENGTHS_NM,
+                                int(np.ceil(len(SUN_SAMPLING_WAVELENGTHS_NM) / 4))):
+        lam = np.resize(group, 4)
+        si.wavelengths = mi.Spectrum(*[float(x) for x in lam])
+        radiance = np.array(sun_emitter.eval(si)).T  # (N, 4)
+        values.extend((radiance * weight[:, None]).sum(axis=0)[:len(group)])
+    return np.asarray(values)
+
+
+def daylight_from_emitter(emitter: dict) -> Daylight:
+    """Split an environment emitter dict for portal rendering: a ``sunsky`` becomes its sky
+    (``sun_scale`` 0) and its sun (direction, integrated disk irradiance); any other environment
+    (``envmap``, ``constant``) is the sky alone."""
+    import mitsuba as mi
+
+    if emitter.get("type") != "sunsky":
+        return Daylight(sky=mi.load_dict(emitter))
+    sky = mi.load_dict({**emitter, "sun_scale": 0.0})
+    sun = mi.load_dict({**emitter, "sky_scale": 0.0})
+    direction = np.asarray(emitter["sun_direction"], float)
+    direction /= np.linalg.norm(direction)
+    values = sun_irradiance(sun, direction)
+    texture = mi.load_dict({"type": "irregular",
+                            "wavelengths": ", ".join(f"{w:g}" for w in SUN_SAMPLING_WAVELENGTHS_NM),
+                            "values": ", ".join(f"{v:.8g}" for v in values)})
+    return Daylight(sky=sky, sun_direction=tuple(direction), sun_irradiance=texture)
+
+
+def _mis(a, b):
+    a2 = a * a
+    return dr.select(a2 > 0, a2 / (a2 + b * b), 0.0)
+
+
+def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
+                        daylight: Daylight | None = None):
+    """A Mitsuba integrator object (current variant, JIT variants only).
+
+    Parameters
+    ----------
+    max_depth : int
+        Longest path (-1: unbounded, ended by Russian roulette).
+    rr_depth : int
+        Depth from which Russian roulette may end paths.
+    portals : sequence of Portal
+        The room's openings; with none the daylight (if any) must be in the scene itself.
+    daylight : Daylight, optional
+        Sky and sun seen through the portals (kept out of the Mitsuba scene).
+    """
+    portals = list(portals)
+    if portals and daylight is None:
+        raise ValueError("portals need the daylight they let in")
+
+    class Interior(mi.SamplingIntegrator):
+        def __init__(self, props):
+            super().__init__(props)
+            self.max_depth = max_depth if max_depth >= 0 else 2**31 - 1
+            self.rr_depth = rr_depth
+            self.n_portals = len(portals)
+            if portals:
+                self.p_centre = [mi.ScalarPoint3f(*p.centre) for p in portals]
+                self.p_u = [mi.ScalarVector3f(*p.half_u) for p in portals]
+                self.p_v = [mi.ScalarVector3f(*p.half_v) for p in portals]
+                self.p_n = [mi.ScalarVector3f(*p.outward) for p in portals]
+                self.p_area = [p.area_m2 for p in portals]
+                self.sky = daylight.sky
+                self.sun = daylight.sun_direction is not None
+                if self.sun:
+                    self.sun_dir = mi.ScalarVector3f(*daylight.sun_direction)
+                    self.sun_e = daylight.sun_irradiance
+
+        # -- portal geometry ------------------------------------------------------------
+        def _outside(self, p):
+            """Bool: p lies beyond some portal's plane (outside the room)."""
+            out = mi.Bool(False)
+            for k in range(self.n_portals):
+                out |= dr.dot(p - self.p_centre[k], self.p_n[k]) > 1e-4
+            return out
+
+        def _pick(self, u):
+            """Portal index k (uniform) and a point on it from u (2D)."""
+            k = mi.UInt32(dr.minimum(u.x * self.n_portals, self.n_portals - 1))
+            ux = u.x * self.n_portals - mi.Float(k)
+            centre = dr.zeros(mi.Point3f)
+            eu, ev, n = dr.zeros(mi.Vector3f), dr.zeros(mi.Vector3f), dr.zeros(mi.Vector3f)
+            area = mi.Float(0.0)
+            for j in range(self.n_portals):
+                sel = k == j
+                centre = dr.select(sel, self.p_centre[j], centre)
+                eu = dr.select(sel, self.p_u[j], eu)
+                ev = dr.select(sel, self.p_v[j], ev)
+                n = dr.select(sel, self.p_n[j], n)
+                area = dr.select(sel, self.p_area[j], area)
+            w = centre + (2.0 * ux - 1.0) * eu + (2.0 * u.y - 1.0) * ev
+            return w, n, area
+
+        def _portal_pdf(self, o, d, inside):
+            """Solid-angle density of portal sampling from o towards d (averaged over portals)."""
+            pdf = mi.Float(0.0)
+            for k in range(self.n_portals):
+                n = self.p_n[k]
+                cos_w = dr.dot(d, n)
+                t = dr.dot(self.p_centre[k] - o, n) / dr.select(cos_w > 1e-6, cos_w, 1.0)
+                q = o + t * d - self.p_centre[k]
+                a = dr.dot(q, self.p_u[k]) / dr.squared_norm(self.p_u[k])
+                b = dr.dot(q, self.p_v[k]) / dr.squared_norm(self.p_v[k])
+                hit = inside & (cos_w > 1e-6) & (t > 0) & (dr.abs(a) <= 1) & (dr.abs(b) <= 1)
+                pdf += dr.select(hit, t * t / (self.p_area[k] * cos_w), 0.0)
+            return pdf / self.n_portals
+
+        def _sky_eval(self, d, wavelengths, active):
+            si = dr.zeros(mi.SurfaceInteraction3f)
+            si.wi = -d
+            si.wavelengths = wavelengths
+            return dr.select(active, self.sky.eval(si, active), 0.0)
+
+        # -- the estimator --------------------------------------------------------------
+        @dr.syntax
+        def sample(self, scene, sampler, ray, medium=None, active=True):
+            ctx = mi.BSDFContext()
+            ray = mi.Ray3f(ray)
+            depth = mi.UInt32(0)
+            L = mi.Spectrum(0.0)
+            beta = mi.Spectrum(1.0)
+            eta = mi.Float(1.0)
+            active = mi.Bool(active)
+            prev_si = dr.zeros(mi.SurfaceInteraction3f)
+            prev_pdf = mi.Float(1.0)
+            prev_delta = mi.Bool(True)
+            prev_inside = mi.Bool(False)
+            has_emitters = len(scene.emitters()) > 0
+            n_portals = self.n_portals
+            while dr.hint(active, max_iterations=-1, label="lightsim interior"):
+                si = scene.ray_intersect(ray, ray_flags=mi.RayFlags.All, coherent=depth == 0)
+                # Emission hit by the ray (area lights; the environment without portals).
+                if dr.hint(has_emitters, mode="scalar"):
+                    ds = mi.DirectionSample3f(scene, si=si, ref=prev_si)
+                    em_pdf = scene.pdf_emitter_direction(prev_si, ds, ~prev_delta)
+                    weight = dr.select(prev_delta, 1.0, _mis(prev_pdf, em_pdf))
+                    L += beta * weight * ds.emitter.eval(si, active)
+                if dr.hint(n_portals > 0, mode="scalar"):
+                    escaped = active & ~si.is_valid()
+                    sky_pdf = self._portal_pdf(prev_si.p, ray.d, prev_inside & ~prev_delta)
+                    weight = dr.select(prev_delta, 1.0, _mis(prev_pdf, sky_pdf))
+                    L += beta * weight * self._sky_eval(ray.d, ray.wavelengths, escaped)
+                # Mitsuba's convention: max_depth 1 sees emitters, 2 adds direct light, ...
+                active &= si.is_valid() & (depth + 1 < self.max_depth)
+                bsdf = si.bsdf(ray)
+                smooth = active & mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
+                # Next-event estimation of the scene's emitters.
+                if dr.hint(has_emitters, mode="scalar"):
+                    ds, em_weight = scene.sample_emitter_direction(si, sampler.next_2d(), True,
+                                                                   smooth)
+                    use = smooth & (ds.pdf != 0.0)
+                    value, pdf = bsdf.eval_pdf(ctx, si, si.to_local(ds.d), use)
+                    weight = dr.select(ds.delta, 1.0, _mis(ds.pdf, pdf))
+                    L += dr.select(use, beta * weight * value * em_weight, 0.0)
+                if dr.hint(n_portals > 0, mode="scalar"):
+                    inside = ~self._outside(si.p)
+                    # Sky through a portal.
+                    w, n, area = self._pick(sampler.next_2d())
+                    to_w = w - si.p
+                    dist2 = dr.squared_norm(to_w)
+                    d = to_w * dr.rsqrt(dr.maximum(dist2, 1e-12))
+                    cos_w = dr.dot(d, n)
+                    use = smooth & inside & (cos_w > 1e-6)
+                    shadow = si.spawn_ray(d)
+                    use &= ~scene.ray_test(shadow, use)
+                    pdf_w = dist2 / (area * dr.maximum(cos_w, 1e-6)) / n_portals
+                    value, pdf = bsdf.eval_pdf(ctx, si, si.to_local(d), use)
+                    sky = self._sky_eval(d, ray.wavelengths, use)
+                    # pdf of this direction under portal sampling, every portal counted.
+                    pdf_all = self._portal_pdf(si.p, d, use)
+                    L += dr.select(use, beta * _mis(pdf_all, pdf) * value * sky
+                                   / dr.maximum(pdf_all, 1e-20), 0.0)
+                    if dr.hint(self.sun, mode="scalar"):
+                        L += self._sun(scene, sampler, si, bsdf, ctx, beta, smooth, inside,
+                                       depth, ray.wavelengths)
+                    prev_inside = inside
+                # Continue the path.
+                sample, bsdf_weight = bsdf.sample(ctx, si, sampler.next_1d(), sampler.next_2d(),
+                                                  active)
+                prev_si = dr.detach(si, True)
+                prev_pdf = sample.pdf
+                prev_delta = mi.has_flag(sample.sampled_type, mi.BSDFFlags.Delta)
+                ray = si.spawn_ray(si.to_world(sample.wo))
+                eta *= sample.eta
+                beta *= bsdf_weight
+                beta_max = dr.max(mi.unpolarized_spectrum(beta))
+                active &= beta_max != 0
+                rr_prob = dr.minimum(beta_max * eta * eta, 0.95)
+                roulette = depth >= self.rr_depth
+                beta[roulette] *= dr.rcp(rr_prob)
+                active &= ~roulette | (sampler.next_1d() < rr_prob)
+                depth += 1
+            return L, mi.Bool(True), []
+
+        def _sun(self, scene, sampler, si, bsdf, ctx, beta, smooth, inside, depth, wavelengths):
+            """Direct sun where the patch estimator cannot reach; the sunlit patch everywhere."""
+            sun = self.sun_dir
+            e_si = dr.zeros(mi.SurfaceInteraction3f)
+            e_si.wavelengths = wavelengths
+            e_sun = dr.select(smooth, self.sun_e.eval(e_si, smooth), 0.0)
+            # (a) direct sun: at the camera's first hit, and outside the room.
+            direct = smooth & ((depth == 0) | ~inside)
+            direct &= ~scene.ray_test(si.spawn_ray(sun), direct)
+            value = bsdf.eval(ctx, si, si.to_local(sun), direct)
+            contribution = dr.select(direct, beta * value * e_sun, 0.0)
+            # (b) the sunlit point y behind a portal point w, connected to x (two segments).
+            w, n, area = self._pick(sampler.next_2d())
+            cos_w = dr.dot(sun, n)
+            ok = smooth & (cos_w > 1e-6) & (depth + 2 < self.max_depth)
+            ok &= ~scene.ray_test(mi.Ray3f(w + 1e-4 * n, sun), ok)
+            si_y = scene.ray_intersect(mi.Ray3f(w, -sun, 0.0, wavelengths), ok)
+            ok &= si_y.is_valid() & ~self._outside(si_y.p)
+            to_y = si_y.p - si.p
+            dist2 = dr.squared_norm(to_y)
+            d = to_y * dr.rsqrt(dr.maximum(dist2, 1e-12))
+            cos_y_out = dr.abs(dr.dot(si_y.n, d))
+            cos_y_sun = dr.abs(dr.dot(si_y.n, sun))
+            ok &= (dist2 > 1e-8) & (cos_y_sun > 1e-6)
+            ok &= ~scene.ray_test(si.spawn_ray_to(si_y.p), ok)
+            f_x = bsdf.eval(ctx, si, si.to_local(d), ok)
+            bsdf_y = si_y.bsdf()
+            si_y.wi = si_y.to_local(-d)
+            f_y = bsdf_y.eval(ctx, si_y, si_y.to_local(sun), ok)
+            geometry = cos_y_out / dr.maximum(dist2, 1e-12) * area * cos_w * self.n_portals
+            contribution += dr.select(
+                ok, beta * f_x * f_y * e_sun * geometry / dr.maximum(cos_y_sun, 1e-6), 0.0)
+            return contribution
+
+        def aov_names(self):
+            return []
+
+        def to_string(self):
+            return f"lightsim interior integrator ({self.n_portals} portals)"
+
+    return Interior(mi.Properties())
+
+
+ENVIRONMENT_TYPES = ("sunsky", "envmap", "constant")
+"""Mitsuba emitter types that are environments (what a portal lets in)."""
+
+
+def assemble(scene: dict, portals=(), max_depth: int = -1, rr_depth: int = 5):
+    """(Mitsuba scene dict, integrator object or None) for a translated scene.
+
+    With portals (and a JIT variant) the environment is taken out of the scene and handed to
+    :func:`interior_integrator`; otherwise the scene gets Mitsuba's ``path`` integrator with the
+    same depth and roulette, and the integrator returned is None.
+    """
+    from lightsim.mitsuba.variant import mitsuba as choose
+
+    _, choice = choose()
+    scene = dict(scene)
+    environments = [k for k, v in scene.items()
+                    if isinstance(v, dict) and v.get("type") in ENVIRONMENT_TYPES]
+    if portals and environments and choice.variant.startswith(("llvm_", "cuda_")):
+        if len(environments) > 1:
+            raise ValueError("portals with more than one environment light are not supported")
+        daylight = daylight_from_emitter(scene.pop(environments[0]))
+        return scene, interior_integrator(max_depth, rr_depth, portals, daylight)
+    scene["integrator"] = {"type": "path", "max_depth": int(max_depth),
+                           "rr_depth": int(rr_depth)}
+    return scene, None
