@@ -6,7 +6,10 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.lightsim-installed
 DEMO_OUT ?= out/demo
-DEMO_SPP ?= 128
+# Each view renders until its view noise reaches DEMO_NOISE or DEMO_BUDGET runs out.
+DEMO_NOISE ?= 4%
+DEMO_BUDGET ?= 100s
+DEMO_RESOLUTION ?= 360x240
 
 .PHONY: bootstrap demo test benchmark clean
 
@@ -22,9 +25,9 @@ $(STAMP): pyproject.toml .ci/bootstrap-system
 demo: bootstrap
 	$(BIN)/lightsim doctor
 	$(BIN)/lightsim render scenes/camerino.usda --out $(DEMO_OUT) --variant lighting=day \
-		--spp $(DEMO_SPP) --force
+		--noise $(DEMO_NOISE) --time-budget $(DEMO_BUDGET) --resolution $(DEMO_RESOLUTION) --force
 	$(BIN)/lightsim render scenes/camerino.usda --out $(DEMO_OUT) --variant lighting=night_candles \
-		--spp $(DEMO_SPP) --force
+		--noise $(DEMO_NOISE) --time-budget $(DEMO_BUDGET) --resolution $(DEMO_RESOLUTION) --force
 	$(BIN)/lightsim compare $(DEMO_OUT)/camerino__lighting-day.exr \
 		$(DEMO_OUT)/camerino__lighting-night_candles.exr --labels day night_candles \
 		--out $(DEMO_OUT) --force

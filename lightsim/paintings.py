@@ -63,8 +63,9 @@ def painting_ids(info, translation, width: int, height: int) -> tuple[np.ndarray
 
 def painting_illuminance(scene_path, variants, camera, settings, ids: np.ndarray,
                          spp: int = 16) -> np.ndarray:
-    """(H, W) float32 lux on the painted surfaces (0 elsewhere), from a white probe render of
-    ``spp`` samples per pixel."""
+    """((H, W) float32 lux on the painted surfaces (0 elsewhere), chromaticity xy of the light
+    they receive or None), from a white probe render of ``spp`` samples per pixel: the white
+    surface's colour is the colour of the light on the painting, interreflections included."""
     from lightsim.errors import SceneError
     from lightsim.mitsuba import spectra
     from lightsim.mitsuba.interior import assemble
@@ -86,4 +87,7 @@ def painting_illuminance(scene_path, variants, camera, settings, ids: np.ndarray
     image = np.array(mi.render(scene, seed=int(settings.seed) + 7919, spp=int(spp),
                                integrator=integrator))
     luminance = image[..., 1] * spectra.LUMINANCE_PER_FILM_Y
-    return np.where(ids > 0, np.pi * luminance, 0.0).astype(np.float32)
+    seen = ids > 0
+    white = image[seen][:, :3].sum(axis=0) if seen.any() else np.zeros(3)
+    white_xy = (tuple(float(c) for c in white[:2] / white.sum()) if white.sum() > 0 else None)
+    return np.where(seen, np.pi * luminance, 0.0).astype(np.float32), white_xy

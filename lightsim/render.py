@@ -389,13 +389,27 @@ def _painting_channels(scene_path, variants, camera, settings, record) -> dict:
     record["paintings"] = listing
     if not listing:
         return {}
-    illuminance = painting_illuminance(scene_path, variants, camera, settings, ids,
-                                       spp=max(4, min(record["spp"] // 4, 256)))
+    illuminance, white_xy = painting_illuminance(scene_path, variants, camera, settings, ids,
+                                                 spp=max(4, min(record["spp"] // 4, 256)))
+    record["illuminant_xy"] = white_xy
     for entry in listing:
         mask = ids == entry["id"]
         entry["illuminance_lx"] = {"mean": float(illuminance[mask].mean()),
                                    "p95": float(np.percentile(illuminance[mask], 95))}
     return {"painting.id": ids, "painting.E": illuminance}
+
+
+def _white_balanced(xyz: np.ndarray, white_xy) -> np.ndarray:
+    """XYZ adapted (CAT16, the CIECAM16 degree at the view's log-average luminance) from the
+    light on the paintings to D65: daylight looks white, candlelight stays warm."""
+    from lightsim.perception.cat16 import adapt_CAT16, degree_of_adaptation
+
+    if white_xy is None:
+        return xyz
+    x, y = white_xy
+    adapting = float(np.exp(np.mean(np.log(np.clip(xyz[..., 1], 1e-9, None)))))
+    return adapt_CAT16(xyz, (x / y, 1.0, (1 - x - y) / y),
+                       degree_of_adaptation(adapting)).astype(np.float32)
 
 
 def render_scene(scene_path, out_dir, variants: dict | None = None, camera: str | None = None,
@@ -428,14 +442,15 @@ def render_scene(scene_path, out_dir, variants: dict | None = None, camera: str 
     extra = _painting_channels(scene_path, variants, camera, settings or RenderSettings(),
                                record)
     record["outputs"] = {k: str(v) for k, v in paths.items()}
-    provenance = {k: record[k] for k in ("scene", "variants", "camera", "resolution",
-                                         "fov_x_deg", "spp", "seed", "max_depth",
-                                         "mitsuba_variant", "versions")}
+    provenance = {k: record.get(k) for k in ("scene", "variants", "camera", "resolution",
+                                             "fov_x_deg", "spp", "seed", "max_depth",
+                                             "mitsuba_variant", "versions", "illuminant_xy")}
     extra["Y.stderr"] = channels[..., 7]
     write_render_exr(paths["exr"], xyz, provenance, vision=channels[..., 3:7], extra=extra)
     from lightsim.exr import xyz_to_rec709
 
-    record["display"] = write_display_png(paths["png"], xyz_to_rec709(xyz), xyz[..., 1],
+    record["display"] = write_display_png(paths["png"], xyz_to_rec709(_white_balanced(
+        xyz, record.get("illuminant_xy"))), xyz[..., 1],
                                           metadata={"scene": record["scene"],
                                                     "variants": record["variants"]})
     write_text_atomic(paths["json"], json.dumps(record, indent=2, sort_keys=True) + "\n")

@@ -230,3 +230,27 @@ def test_adaptation_over_the_painting_pixels():
         estimate_adaptation(xyz, scotopic, "painting", painting_ids=np.zeros((h, w)))
     with pytest.raises(ValueError, match="sees a painting"):
         estimate_adaptation(xyz, scotopic, "painting")
+
+
+@pytest.mark.parametrize("source", ["candle/beeswax", "lamp/olive-oil", "illuminant/D65"])
+def test_render_png_white_balance_keeps_a_neutral_warm_not_blue_or_magenta(source):
+    """A white wall under the source, adapted from the light's own white (``illuminant_xy``):
+    under flames it stays a warm, weakly chromatic white (CIELAB hue 30-90 deg, chroma < 20);
+    under D65 it is neutral."""
+    import colour
+
+    import abacus
+    from lightsim.render import _white_balanced
+
+    sd = abacus.get(source).spd.copy().align(colour.SpectralShape(360, 830, 1))
+    wall = colour.sd_to_XYZ(sd, method="Integration")
+    wall = wall / wall[1] * 20.0  # 20 cd/m^2
+    xy = colour.XYZ_to_xy(wall)
+    adapted = _white_balanced(np.tile(wall, (4, 4, 1)), tuple(xy))[0, 0]
+    lab = colour.XYZ_to_Lab(adapted / adapted[1],
+                            colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"])
+    chroma, hue = np.hypot(lab[1], lab[2]), np.degrees(np.arctan2(lab[2], lab[1])) % 360
+    if source == "illuminant/D65":
+        assert chroma < 1.0
+    else:
+        assert 3.0 < chroma < 20.0 and 30.0 < hue < 90.0

@@ -84,8 +84,10 @@ def tonemap_exr(exr_path, out_png, model: str = "auto", adaptation_cd_m2: float 
     xyz = np.stack([channels[c] for c in "XYZ"], axis=2).astype(np.float64)
     scotopic = channels["scotopic.Y"].astype(np.float64)
     try:
+        provenance = json.loads(header.get("lightsim:provenance", "{}") or "{}")
         adaptation = estimate_adaptation(xyz, scotopic, region, adaptation_cd_m2,
-                                         channels.get("painting.id"))
+                                         channels.get("painting.id"),
+                                         white_xy=provenance.get("illuminant_xy"))
         display_xyz, parameters = perceive(xyz, scotopic, model, adaptation,
                                            cone_excitations(channels))
         if acuity:

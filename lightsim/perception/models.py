@@ -98,8 +98,11 @@ frames the painting), the whole view, or the pixels that see a painting (``paint
 
 def estimate_adaptation(xyz: np.ndarray, scotopic: np.ndarray, region: str = "centre",
                         photopic_cd_m2: float | None = None,
-                        painting_ids: np.ndarray | None = None) -> Adaptation:
-    """Log-average luminances and grey-world white over ``region`` (``ADAPTATION_REGIONS``).
+                        painting_ids: np.ndarray | None = None,
+                        white_xy=None) -> Adaptation:
+    """Log-average luminances over ``region`` (``ADAPTATION_REGIONS``) and the adapting white:
+    ``white_xy`` (the render's ``illuminant_xy``, the colour of the light on the paintings)
+    when given, otherwise the grey world of the region (which a room of warm plaster biases).
 
     ``painting`` needs the render's (H, W) ``painting_ids`` (0 where no painting is seen).
     ``photopic_cd_m2`` overrides the measured photopic luminance (the scotopic one follows with
@@ -125,6 +128,8 @@ def estimate_adaptation(xyz: np.ndarray, scotopic: np.ndarray, region: str = "ce
     mean = xyz[window].reshape(-1, 3).mean(axis=0)
     white = (float(mean[0] / mean.sum()), float(mean[1] / mean.sum())) if mean.sum() > 0 else (
         0.3127, 0.3290)
+    if white_xy is not None:
+        white = (float(white_xy[0]), float(white_xy[1]))
     if photopic_cd_m2 is not None:
         if photopic_cd_m2 <= 0:
             raise ValueError("--adaptation must be a positive luminance in cd/m^2")

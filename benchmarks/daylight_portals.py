@@ -1,0 +1,75 @@
+"""Daylight through the camerino's window: Mitsuba's ``path`` against lightsim's interior
+integrator (portal sampling of the sky, the sun through the window as its sunlit patch).
+
+Both render the visitor's view of ``lighting=day`` (XYZ film, 320x213) in PASSES independent
+passes of SPP samples; the per-pixel relative standard error on a patch of the north wall (the
+plaster left of the portrait) comes from the spread of the passes. Efficiency is
+1 / (relative error^2 x seconds): how much accuracy a CPU second buys. The mean luminance of the
+wall and of the view show that both estimate the same image.
+
+Run: ``.venv/bin/python benchmarks/daylight_portals.py [--spp 8] [--passes 8]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numpy as np
+
+WALL = (slice(5, 40), slice(5, 60))
+"""Rows and columns of the plaster patch in the 320x213 visitor view."""
+
+
+def measure(mi, scene, integrator, spp, passes, film_to_cd):
+    mi.render(scene, spp=1, integrator=integrator)  # kernel compilation, not timed
+    images = []
+    t0 = time.perf_counter()
+    for k in range(passes):
+        images.append(np.array(mi.render(scene, seed=k, spp=spp, integrator=integrator))[..., 1])
+    seconds = time.perf_counter() - t0
+    images = np.array(images) * film_to_cd
+    mean = images.mean(axis=0)
+    relative = images.std(axis=0, ddof=1) / np.sqrt(passes) / np.maximum(mean, 1e-12)
+    error = float(np.median(relative[WALL]))
+    return {"seconds": seconds, "wall_cd_m2": float(mean[WALL].mean()),
+            "view_cd_m2": float(mean.mean()), "wall_error": error,
+            "efficiency": 1.0 / (error**2 * seconds)}
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--spp", type=int, default=8)
+    parser.add_argument("--passes", type=int, default=8)
+    args = parser.parse_args()
+
+    from lightsim.mitsuba.interior import assemble
+    from lightsim.mitsuba.spectra import LUMINANCE_PER_FILM_Y
+    from lightsim.mitsuba.variant import mitsuba
+    from lightsim.usd.stage import open_stage
+    from lightsim.usd.translate import sensor_dict, translate_stage
+    from scenes.camerino import DEFAULT_SCENE
+
+    mi, choice = mitsuba()
+    translation = translate_stage(open_stage(DEFAULT_SCENE, {"lighting": "day"}))
+    sensor = sensor_dict(translation.camera, 320, 213, args.spp, "gaussian")
+    results = {}
+    for name, portals in (("path", ()), ("interior", translation.portals)):
+        scene_dict, integrator = assemble(translation.scene, portals)
+        scene_dict["sensor"] = sensor
+        results[name] = measure(mi, mi.load_dict(scene_dict), integrator, args.spp,
+                                args.passes, LUMINANCE_PER_FILM_Y)
+    print(f"camerino day, visitor view 320x213, {args.passes} x {args.spp} spp, "
+          f"{choice.variant}")
+    print("integrator | seconds | wall cd/m2 | view cd/m2 | wall rel. error | efficiency")
+    for name, r in results.items():
+        print(f"{name} | {r['seconds']:.1f} | {r['wall_cd_m2']:.2f} | {r['view_cd_m2']:.2f} | "
+              f"{100 * r['wall_error']:.1f} % | {r['efficiency']:.2f}")
+    ratio = results["interior"]["efficiency"] / results["path"]["efficiency"]
+    print(f"interior / path efficiency: {ratio:.1f}x; peak RSS "
+          f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
+
+
+if __name__ == "__main__":
+    main()
