@@ -165,9 +165,6 @@ def _input_digest(scene_path, info) -> str:
     for layer in info.stage.GetUsedLayers():
         if layer.realPath:
             paths.add(layer.realPath)
-        for asset in layer.GetCompositionAssetDependencies() if hasattr(
-                layer, "GetCompositionAssetDependencies") else ():
-            paths.add(str(asset))
     for prim in info.stage.Traverse():
         for attribute in prim.GetAttributes():
             value = attribute.Get() if attribute.GetTypeName() == "asset" else None

@@ -116,8 +116,6 @@ def daylight_from_emitter(emitter: dict) -> Daylight:
     """Split an environment emitter dict for portal rendering: a ``sunsky`` becomes its sky
     (``sun_scale`` 0) and its sun (direction, integrated disk irradiance); any other environment
     (``envmap``, ``constant``) is the sky alone."""
-    import mitsuba as mi
-
     if emitter.get("type") != "sunsky":
         return Daylight(sky=mi.load_dict(emitter))
     sky = mi.load_dict({**emitter, "sun_scale": 0.0})
