@@ -360,7 +360,7 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
         "seed": int(settings.seed),
         "max_depth": int(settings.max_depth),
         "rr_depth": int(settings.rr_depth),
-        "integrator": "path" if integrator is None else "lightsim interior (portals)",
+        "integrator": "path" if integrator is None else integrator.to_string(),
         "sampling": sampling,
         "mitsuba_variant": choice.variant,
         "llvm": choice.llvm_path,

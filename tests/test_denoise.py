@@ -33,9 +33,10 @@ def _quad(stage, path, corners, material, painting=False):
 @pytest.fixture(scope="module")
 def room(tmp_path_factory):
     """A closed Lambertian room (4 x 3 x 4 m, rho 0.6) lit by a candle behind the camera, two
-    matte paintings on the back wall: a noisy render (16 spp, with its guides), one whose
+    matte paintings on the back wall: a noisy render (8 spp, with its guides), one whose
     painting means have converged to a few tenths of a per cent while its pixels are still
-    noisy (256 spp), and a reference of the same view (1024 spp)."""
+    noisy (128 spp), and a reference of the same view (1024 spp). (The flame patch makes this
+    room converge fast: these sample counts keep the renders as noisy as the camerino's.)"""
     import abacus
 
     folder = tmp_path_factory.mktemp("denoise")
@@ -61,9 +62,9 @@ def room(tmp_path_factory):
     ub.camera(stage, "/World/Camera", (0, 1.5, 1.2), focal=20.0)
     stage.Save()
     noisy = render_scene(path, folder / "noisy", settings=RenderSettings(
-        spp=16, resolution=RESOLUTION))
+        spp=8, pass_spp=2, resolution=RESOLUTION))
     moderate = render_scene(path, folder / "moderate", settings=RenderSettings(
-        spp=256, pass_spp=64, resolution=RESOLUTION, seed=5))
+        spp=128, pass_spp=32, resolution=RESOLUTION, seed=5))
     reference, _ = render_channels(path, settings=RenderSettings(
         spp=1024, pass_spp=512, resolution=RESOLUTION, seed=11), vision=False)
     return noisy, reference[..., :3].astype(np.float64), moderate
@@ -106,7 +107,7 @@ def test_the_render_carries_its_guides(room):
 def test_denoising_keeps_the_luminance_of_each_painting_within_one_percent(room):
     """Against the render it denoises and against the converged reference."""
     channels, xyz, denoised, _, parameters = _denoised(room[2])
-    assert np.median(channels["Y.stderr"] / channels["Y"]) > 0.05  # noisy pixels
+    assert np.median(channels["Y.stderr"] / channels["Y"]) > 0.03  # noisy pixels
     assert parameters["guides"] == ["albedo", "normal"]
     ids = channels["painting.id"]
     assert sorted(int(v) for v in np.unique(ids) if v > 0) == [1, 2]
@@ -122,7 +123,7 @@ def test_denoising_keeps_the_luminance_of_each_painting_within_one_percent(room)
 
 def test_denoising_invents_no_detail_on_a_flat_wall(room):
     """On the wall the denoised image has almost no texture of its own (its high-pass, what a
-    2-pixel Gaussian removes, is under 2 % RMS of the mean, against 30 % or more in the noisy
+    2-pixel Gaussian removes, is under 2 % RMS of the mean, against 15 % or more in the noisy
     render), its mean is the converged one within 3 %, and it follows the converged shading
     within 5 % RMS."""
     from scipy.ndimage import gaussian_filter
@@ -135,7 +136,7 @@ def test_denoising_invents_no_detail_on_a_flat_wall(room):
             image[WALL].mean()
 
     shown = denoised[..., 1]
-    assert texture(shown) < 0.02 and texture(xyz[..., 1]) > 0.3, (texture(shown),
+    assert texture(shown) < 0.02 and texture(xyz[..., 1]) > 0.15, (texture(shown),
                                                                    texture(xyz[..., 1]))
     assert shown[WALL].mean() == pytest.approx(truth.mean(), rel=0.03)
     assert np.sqrt(np.mean((shown[WALL] - truth) ** 2)) / truth.mean() < 0.05
@@ -156,9 +157,13 @@ def test_tonemap_denoises_the_shown_image_only_and_can_be_told_not_to(room, tmp_
     assert shown["denoised"]["method"].startswith("Intel Open Image Denoise")
     assert raw["denoised"] is None
     assert shown["adaptation"] == raw["adaptation"]  # measured on the EXR as rendered
-    wall = [np.asarray(Image.open(tmp_path / f"{n}.png"), float)[WALL].std() for n in
-            ("shown", "raw")]
-    assert wall[0] < 0.5 * wall[1]
+    from scipy.ndimage import gaussian_filter
+
+    def grain(name):  # what a 2-pixel Gaussian removes from the PNG's wall, RMS, 8-bit levels
+        grey = np.asarray(Image.open(tmp_path / f"{name}.png"), float)[..., :3].mean(axis=2)
+        return np.sqrt(np.mean((grey - gaussian_filter(grey, 2.0))[WALL] ** 2))
+
+    assert grain("shown") < 0.25 * grain("raw"), (grain("shown"), grain("raw"))
 
 
 def test_pixels_shown_at_the_peak_are_kept_as_rendered():

@@ -23,13 +23,29 @@ for daylight entering through rectangular *portals* (``UsdLux.PortalLight``):
   over; far from it the connection does. At the camera's first hit, after a specular bounce and
   outside the room only the direct estimate exists, and counts whole.
 
+Flames (spherical area lights: candles, lamps, torches) light a room mostly through the few
+surfaces right next to them: the wax top under the flame, the wall behind a sconce, a floor under
+a lamp. Those bright patches are small, and from across the room only BSDF sampling finds them,
+by chance: the candlelit room's fireflies. The **flame patch** is the sunlit patch's
+construction for flames (the s = 2 connection of bidirectional path tracing): a flame is picked
+(with probability proportional to its flux), a point ``l`` uniformly on its sphere and an
+emission direction by the cosine, the ray is followed to the first surface ``y``, and every
+vertex ``x`` is connected to ``y``, with weight ``f_x f_y G(x, y) L_e pi A / p``. It is combined
+with next-event estimation and BSDF sampling at ``y`` (the two ways path tracing makes the same
+path ``x - y - l``) by the power heuristic on the three densities of the path, in the solid
+angle at ``y`` where path tracing's own two live: the patch's is
+``p cos(theta_y,l) |x - y|^2 / (pi A p_x cos(theta_y,x))``, with ``p_x`` the BSDF's density at
+``x`` of the direction to ``y``. It reaches one bounce; light that bounces twice before it
+leaves the flames' surroundings is still path tracing's.
+
 The sun is the sky model's sun integrated over its disk (``E_sun``, W m^-2 nm^-1 normal to its
 direction), treated as a directional source: its 0.53 deg penumbra is not resolved.
 Perfectly specular (delta) surfaces do not relay the sunlit patch (nothing in a painted room
 is a mirror); rooms are assumed closed but for their portals, and a point beyond any portal's
 plane counts as outside.
 
-Without portals the integrator is Mitsuba's ``path`` with the same estimators and roulette.
+Without portals and flames the integrator is Mitsuba's ``path`` with the same estimators and
+roulette.
 
 References
 ----------
@@ -37,6 +53,8 @@ Veach, E. and Guibas, L. J. (1995). Optimally combining sampling techniques for 
 rendering. SIGGRAPH 95, 419-428. doi:10.1145/218380.218498
 Pharr, M., Jakob, W. and Humphreys, G. (2023). Physically Based Rendering, 4th edition, section
 12.5 (portal-guided environment lights). MIT Press. ISBN 9780262048026
+Veach, E. and Guibas, L. J. (1994). Bidirectional estimators for light transport. Proceedings
+of the Fifth Eurographics Workshop on Rendering, 145-167. doi:10.1007/978-3-642-87825-1_11
 Bitterli, B., Novak, J. and Jarosz, W. (2015). Portal-masked environment map sampling. Computer
 Graphics Forum, 34(4), 13-19. doi:10.1111/cgf.12674
 """
@@ -53,7 +71,7 @@ from lightsim.mitsuba.variant import mitsuba as _mitsuba
 mi, _ = _mitsuba()
 import drjit as dr  # noqa: E402
 
-__all__ = ["Portal", "Daylight", "SUN_SAMPLING_WAVELENGTHS_NM", "ENVIRONMENT_TYPES", "sun_irradiance",
+__all__ = ["Portal", "Daylight", "Flame", "scene_flames", "SUN_SAMPLING_WAVELENGTHS_NM", "ENVIRONMENT_TYPES", "sun_irradiance",
            "daylight_from_emitter", "assemble",
            "interior_integrator"]
 
@@ -133,13 +151,58 @@ def daylight_from_emitter(emitter: dict) -> Daylight:
     return Daylight(sky=sky, sun_direction=tuple(direction), sun_irradiance=texture)
 
 
-def _mis(a, b):
-    a2 = a * a
-    return dr.select(a2 > 0, a2 / (a2 + b * b), 0.0)
+def _mis(a, b, c=0.0):
+    """Power heuristic weight of the technique of density ``a`` among those of ``b`` (and ``c``)."""
+    # As ratios: a flame patch density can reach 1e20, whose square is not a float32.
+    b_a, c_a = b / a, c / a
+    return dr.select(a > 0, dr.rcp(1.0 + b_a * b_a + c_a * c_a), 0.0)
+
+
+@dataclass(frozen=True)
+class Flame:
+    """A spherical area light (a flame): ``index`` in ``scene.emitters()``, ``centre`` (3,) m,
+    ``radius`` m, ``probability`` of being picked by the flame-patch technique."""
+
+    index: int
+    centre: tuple
+    radius: float
+    probability: float
+
+    @property
+    def area_m2(self) -> float:
+        return 4.0 * np.pi * self.radius**2
+
+
+def scene_flames(scene) -> list:
+    """The :class:`Flame` s of a loaded Mitsuba scene: its area emitters on spheres, each picked
+    with a probability proportional to its flux (radiance averaged over 400-700 nm, times area)."""
+    found = []
+    for index, emitter in enumerate(scene.emitters()):
+        shape = emitter.get_shape()
+        if shape is None or int(shape.shape_type()) != int(mi.ShapeType.Sphere):
+            continue
+        box = shape.bbox()
+        centre = tuple(float(c) for c in box.center())
+        radius = 0.5 * float(box.max.x - box.min.x)
+        si = dr.zeros(mi.SurfaceInteraction3f, 1)
+        si.n = mi.Vector3f(0, 0, 1)
+        si.sh_frame = mi.Frame3f(si.n)
+        si.wi = mi.Vector3f(0, 0, 1)
+        power = 0.0
+        for lam in (400.0, 475.0, 550.0, 625.0):
+            si.wavelengths = mi.Spectrum(lam, lam + 25.0, lam + 50.0, lam + 75.0)
+            power += float(np.mean(np.array(emitter.eval(si))))
+        found.append((index, centre, radius, power * radius**2))
+    total = sum(f[3] for f in found)
+    if total <= 0:
+        return []
+    return [Flame(index, centre, radius, power / total)
+            for index, centre, radius, power in found if power > 0]
 
 
 def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
-                        daylight: Daylight | None = None, sun_mis: bool = True):
+                        daylight: Daylight | None = None, sun_mis: bool = True,
+                        flame_patch: bool = True):
     """A Mitsuba integrator object (current variant, JIT variants only).
 
     Parameters
@@ -155,6 +218,10 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
     sun_mis : bool
         Combine the sunlit-patch connection with direct sun at BSDF-sampled vertices (False:
         the connection alone inside the room, as before; for benchmarks).
+    flame_patch : bool
+        Connect every vertex to the surface first struck by light from a flame (a spherical
+        area light), combined with next-event estimation and BSDF sampling (False: path
+        tracing's two techniques only; for benchmarks).
     """
     portals = list(portals)
     if portals and daylight is None:
@@ -166,6 +233,8 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
             self.max_depth = max_depth if max_depth >= 0 else 2**31 - 1
             self.rr_depth = rr_depth
             self.sun_mis = sun_mis
+            self.flame_patch = flame_patch
+            self.flames = []
             self.n_portals = len(portals)
             if portals:
                 self.p_centre = [mi.ScalarPoint3f(*p.centre) for p in portals]
@@ -238,6 +307,91 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
             si.wavelengths = wavelengths
             return dr.select(active, self.sky.eval(si, active), 0.0)
 
+        # -- flames ---------------------------------------------------------------------
+        def _take_flames(self, scene):
+            """Find the scene's flames (python level, at every trace); True if there are any."""
+            self.flames = scene_flames(scene) if self.flame_patch else []
+            if self.flames:
+                self.flame_ptrs = dr.gather(mi.EmitterPtr, scene.emitters_dr(),
+                                            mi.UInt32([f.index for f in self.flames]))
+            return len(self.flames) > 0
+
+        def _pick_flame(self, u):
+            """(emitter, centre, radius, probability) of the flame that u (1D) picks."""
+            k = mi.UInt32(0)
+            cumulative = 0.0
+            for flame in self.flames[:-1]:
+                cumulative += flame.probability
+                k += dr.select(u >= cumulative, 1, 0)
+            centre, radius, probability = dr.zeros(mi.Point3f), mi.Float(0.0), mi.Float(0.0)
+            for j, flame in enumerate(self.flames):
+                sel = k == j
+                centre = dr.select(sel, mi.ScalarPoint3f(*flame.centre), centre)
+                radius = dr.select(sel, flame.radius, radius)
+                probability = dr.select(sel, flame.probability, probability)
+            return dr.gather(mi.EmitterPtr, self.flame_ptrs, k), centre, radius, probability
+
+        def _flame_coefficient(self, l):
+            """p / (pi A) of the flame whose surface holds l (0 off every flame): the flame
+            patch's density of (l, y) is this times cos(theta_l) cos(theta_y,l) / |y - l|^2."""
+            value = mi.Float(0.0)
+            for flame in self.flames:
+                gap = dr.norm(l - mi.ScalarPoint3f(*flame.centre)) - flame.radius
+                value = dr.select(dr.abs(gap) < 1e-3 * flame.radius + 1e-6,
+                                  flame.probability / (np.pi * flame.area_m2), value)
+            return value
+
+        def _flame_density(self, l, y, n_y, to_l, x, pdf_x, live):
+            """The flame patch's density of the path x -> y -> l, in the solid angle at y that
+            next-event estimation and BSDF sampling at y use (their common factor, y's area
+            density from x, divided out); 0 where ``live`` is false."""
+            back = x - y
+            dist2 = dr.squared_norm(back)
+            cos_y_x = dr.abs(dr.dot(n_y, back)) * dr.rsqrt(dr.maximum(dist2, 1e-20))
+            cos_y_l = dr.abs(dr.dot(n_y, to_l))
+            q = self._flame_coefficient(l) * cos_y_l * dist2 / dr.maximum(pdf_x * cos_y_x, 1e-20)
+            return dr.select(live, q, 0.0)
+
+        def _flame_patch(self, scene, sampler, si, bsdf, ctx, beta, smooth, depth, wavelengths):
+            """Light from a flame's first surface y, connected to this vertex x (three segments,
+            x - y - l), weighted against next-event estimation and BSDF sampling at y."""
+            emitter, centre, radius, probability = self._pick_flame(sampler.next_1d())
+            n_l = mi.warp.square_to_uniform_sphere(sampler.next_2d())
+            frame = mi.Frame3f(n_l)
+            omega = frame.to_world(mi.warp.square_to_cosine_hemisphere(sampler.next_2d()))
+            l = centre + radius * n_l
+            ok = smooth & (depth + 2 < self.max_depth)
+            si_y = scene.ray_intersect(mi.Ray3f(l + 1e-4 * radius * n_l, omega, 0.0,
+                                                wavelengths), ok)
+            ok &= si_y.is_valid()
+            bsdf_y = si_y.bsdf()
+            ok &= mi.has_flag(bsdf_y.flags(), mi.BSDFFlags.Smooth)
+            to_y = si_y.p - si.p
+            dist2 = dr.squared_norm(to_y)
+            d = to_y * dr.rsqrt(dr.maximum(dist2, 1e-20))
+            cos_y_x = dr.abs(dr.dot(si_y.n, d))
+            cos_y_l = dr.abs(dr.dot(si_y.n, omega))
+            ok &= (dist2 > 1e-8) & (cos_y_l > 1e-6) & (cos_y_x > 1e-6)
+            ok &= ~scene.ray_test(si.spawn_ray_to(si_y.p), ok)
+            f_x, pdf_x = bsdf.eval_pdf(ctx, si, si.to_local(d), ok)
+            si_y.wi = si_y.to_local(-d)
+            f_y, pdf_y = bsdf_y.eval_pdf(ctx, si_y, si_y.to_local(-omega), ok)
+            e_si = dr.zeros(mi.SurfaceInteraction3f)
+            e_si.p, e_si.n, e_si.sh_frame = l, n_l, frame
+            e_si.wi = frame.to_local(omega)
+            e_si.wavelengths = wavelengths
+            emitted = emitter.eval(e_si, ok)
+            # Mitsuba's densities of the same path: BSDF sampling at y, next-event estimation.
+            ds = dr.zeros(mi.DirectionSample3f)
+            ds.p, ds.n, ds.d, ds.dist, ds.emitter = l, n_l, -omega, si_y.t, emitter
+            pdf_nee = scene.pdf_emitter_direction(si_y, ds, ok)
+            q = self._flame_density(l, si_y.p, si_y.n, -omega, si.p, pdf_x, ok)
+            # Le cos(theta_l) / (p (1 / A) cos(theta_l) / pi), y's cos(theta_y,l) / |y - l|^2
+            # cancelled against its density, f_y's cosine included.
+            flux = emitted * (np.pi * 4.0 * np.pi) * radius * radius / probability
+            value = f_x * f_y * flux * cos_y_x / (dist2 * cos_y_l)
+            return dr.select(ok, beta * _mis(q, pdf_y, pdf_nee) * value, 0.0)
+
         # -- the estimator --------------------------------------------------------------
         @dr.syntax
         def sample(self, scene, sampler, ray, medium=None, active=True):
@@ -254,13 +408,23 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
             prev_inside = mi.Bool(False)
             has_emitters = len(scene.emitters()) > 0
             n_portals = self.n_portals
+            has_flames = self._take_flames(scene)
+            # The vertex before the previous one (x of a flame-patch path x - y - l).
+            prev2_p = dr.zeros(mi.Point3f)
+            prev2_pdf = mi.Float(1.0)
+            prev2_delta = mi.Bool(True)
             while dr.hint(active, max_iterations=-1, label="lightsim interior"):
                 si = scene.ray_intersect(ray, ray_flags=mi.RayFlags.All, coherent=depth == 0)
                 # Emission hit by the ray (area lights; the environment without portals).
                 if dr.hint(has_emitters, mode="scalar"):
                     ds = mi.DirectionSample3f(scene, si=si, ref=prev_si)
                     em_pdf = scene.pdf_emitter_direction(prev_si, ds, ~prev_delta)
-                    weight = dr.select(prev_delta, 1.0, _mis(prev_pdf, em_pdf))
+                    flame_pdf = mi.Float(0.0)
+                    if dr.hint(has_flames, mode="scalar"):
+                        flame_pdf = self._flame_density(si.p, prev_si.p, prev_si.n, ray.d,
+                                                        prev2_p, prev2_pdf,
+                                                        (depth >= 2) & ~prev_delta & ~prev2_delta)
+                    weight = dr.select(prev_delta, 1.0, _mis(prev_pdf, em_pdf, flame_pdf))
                     L += beta * weight * ds.emitter.eval(si, active)
                 if dr.hint(n_portals > 0, mode="scalar"):
                     escaped = active & ~si.is_valid()
@@ -277,7 +441,13 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
                                                                    smooth)
                     use = smooth & (ds.pdf != 0.0)
                     value, pdf = bsdf.eval_pdf(ctx, si, si.to_local(ds.d), use)
-                    weight = dr.select(ds.delta, 1.0, _mis(ds.pdf, pdf))
+                    flame_pdf = mi.Float(0.0)
+                    if dr.hint(has_flames, mode="scalar"):
+                        flame_pdf = self._flame_density(ds.p, si.p, si.n, ds.d, prev_si.p,
+                                                        prev_pdf, use & (depth > 0) & ~prev_delta)
+                        L += self._flame_patch(scene, sampler, si, bsdf, ctx, beta, smooth,
+                                               depth, ray.wavelengths)
+                    weight = dr.select(ds.delta, 1.0, _mis(ds.pdf, pdf, flame_pdf))
                     L += dr.select(use, beta * weight * value * em_weight, 0.0)
                 if dr.hint(n_portals > 0, mode="scalar"):
                     inside = ~self._outside(si.p)
@@ -303,6 +473,9 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
                 # Continue the path.
                 sample, bsdf_weight = bsdf.sample(ctx, si, sampler.next_1d(), sampler.next_2d(),
                                                   active)
+                prev2_p = prev_si.p
+                prev2_pdf = prev_pdf
+                prev2_delta = prev_delta
                 prev_si = dr.detach(si, True)
                 prev_pdf = sample.pdf
                 prev_delta = mi.has_flag(sample.sampled_type, mi.BSDFFlags.Delta)
@@ -373,7 +546,8 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
             return []
 
         def to_string(self):
-            return f"lightsim interior integrator ({self.n_portals} portals)"
+            patch = ", flame patch" if self.flame_patch else ""
+            return f"lightsim interior ({self.n_portals} portals{patch})"
 
     return Interior(mi.Properties())
 
@@ -385,9 +559,10 @@ ENVIRONMENT_TYPES = ("sunsky", "envmap", "constant")
 def assemble(scene: dict, portals=(), max_depth: int = -1, rr_depth: int = 5):
     """(Mitsuba scene dict, integrator object or None) for a translated scene.
 
-    With portals (and a JIT variant) the environment is taken out of the scene and handed to
-    :func:`interior_integrator`; otherwise the scene gets Mitsuba's ``path`` integrator with the
-    same depth and roulette, and the integrator returned is None.
+    On a JIT variant a scene with flames (spherical area lights) or with portals and an
+    environment gets :func:`interior_integrator` (the environment taken out of the scene and
+    handed to it); otherwise the scene gets Mitsuba's ``path`` integrator with the same depth
+    and roulette, and the integrator returned is None.
     """
     from lightsim.mitsuba.variant import mitsuba as choose
 
@@ -395,11 +570,16 @@ def assemble(scene: dict, portals=(), max_depth: int = -1, rr_depth: int = 5):
     scene = dict(scene)
     environments = [k for k, v in scene.items()
                     if isinstance(v, dict) and v.get("type") in ENVIRONMENT_TYPES]
-    if portals and environments and choice.variant.startswith(("llvm_", "cuda_")):
+    flames = any(isinstance(v, dict) and v.get("type") == "sphere" and "emitter" in v
+                 for v in scene.values())
+    jit = choice.variant.startswith(("llvm_", "cuda_"))
+    if jit and portals and environments:
         if len(environments) > 1:
             raise ValueError("portals with more than one environment light are not supported")
         daylight = daylight_from_emitter(scene.pop(environments[0]))
         return scene, interior_integrator(max_depth, rr_depth, portals, daylight)
+    if jit and flames:
+        return scene, interior_integrator(max_depth, rr_depth)
     scene["integrator"] = {"type": "path", "max_depth": int(max_depth),
                            "rr_depth": int(rr_depth)}
     return scene, None
