@@ -26,14 +26,18 @@ WALLS = {"Visitor": (slice(5, 40), slice(5, 60)), "Room": (slice(90, 150), slice
 """Rows and columns of the plaster patch in each 320x213 view."""
 
 
-def measure(mi, scene, integrator, spp, passes, film_to_cd, wall):
-    mi.render(scene, spp=1, integrator=integrator)  # kernel compilation, not timed
+def render_passes(mi, scene, integrator, spp, passes, film_to_cd):
+    """((passes, H, W) luminance images, seconds for all passes): kernels compiled untimed."""
+    mi.render(scene, spp=1, integrator=integrator)
     images = []
     t0 = time.perf_counter()
     for k in range(passes):
         images.append(np.array(mi.render(scene, seed=k, spp=spp, integrator=integrator))[..., 1])
-    seconds = time.perf_counter() - t0
-    images = np.array(images) * film_to_cd
+    return np.array(images) * film_to_cd, time.perf_counter() - t0
+
+
+def measure(mi, scene, integrator, spp, passes, film_to_cd, wall):
+    images, seconds = render_passes(mi, scene, integrator, spp, passes, film_to_cd)
     mean = images.mean(axis=0)
     relative = images.std(axis=0, ddof=1) / np.sqrt(passes) / np.maximum(mean, 1e-12)
     error = float(np.median(relative[wall]))

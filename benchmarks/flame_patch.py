@@ -15,23 +15,17 @@ from __future__ import annotations
 
 import argparse
 import resource
-import time
 
 import numpy as np
 
+from daylight_portals import render_passes
 from demo_noise import WALL
 
 CAMERA = "/Camerino/Cameras/Room"
 
 
 def measure(mi, scene, integrator, spp, passes, film_to_cd):
-    mi.render(scene, spp=1, integrator=integrator)  # kernel compilation, not timed
-    images = []
-    t0 = time.perf_counter()
-    for k in range(passes):
-        images.append(np.array(mi.render(scene, seed=k, spp=spp, integrator=integrator))[..., 1])
-    seconds = time.perf_counter() - t0
-    images = np.array(images) * film_to_cd
+    images, seconds = render_passes(mi, scene, integrator, spp, passes, film_to_cd)
     mean = images.mean(axis=0)
     relative = (images.std(axis=0, ddof=1) / np.sqrt(passes) / np.maximum(mean, 1e-12))[WALL]
     rms = float(np.sqrt(np.mean(relative**2)))
