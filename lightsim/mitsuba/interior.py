@@ -234,7 +234,7 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
             self.rr_depth = rr_depth
             self.sun_mis = sun_mis
             self.flame_patch = flame_patch
-            self.flames = []
+            self.flames, self.flames_of = [], None
             self.n_portals = len(portals)
             if portals:
                 self.p_centre = [mi.ScalarPoint3f(*p.centre) for p in portals]
@@ -309,11 +309,14 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
 
         # -- flames ---------------------------------------------------------------------
         def _take_flames(self, scene):
-            """Find the scene's flames (python level, at every trace); True if there are any."""
-            self.flames = scene_flames(scene) if self.flame_patch else []
-            if self.flames:
-                self.flame_ptrs = dr.gather(mi.EmitterPtr, scene.emitters_dr(),
-                                            mi.UInt32([f.index for f in self.flames]))
+            """The scene's flames, found once per scene (every pass traces ``sample`` again);
+            True if there are any."""
+            if self.flames_of is not scene:
+                self.flames = scene_flames(scene) if self.flame_patch else []
+                if self.flames:
+                    self.flame_ptrs = dr.gather(mi.EmitterPtr, scene.emitters_dr(),
+                                                mi.UInt32([f.index for f in self.flames]))
+                self.flames_of = scene
             return len(self.flames) > 0
 
         def _pick_flame(self, u):
