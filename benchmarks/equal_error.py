@@ -17,8 +17,9 @@ Cases (``CASES``):
 For each, the CPU time (user + system, this process or Radiance's) and ``time to 1 %`` = time x
 (RMS / 1 %)^2 (Monte Carlo error falls as 1/sqrt(time)) are reported for:
 
-* lightsim (Mitsuba ``path`` through ``render_channels``, XYZ only) at Russian-roulette depths
-  5 (the default) and 64, unbounded paths;
+* lightsim (``render_channels``, XYZ only, unbounded paths: the interior integrator) with its
+  default roulette (a path plays only once its throughput is below 0.01), and with Mitsuba's
+  rule (survival = throughput) from depths 5 and 64;
 * Radiance's ``rtrace`` (from the ``pyradiance`` wheel) in Monte Carlo mode: no ambient cache
   (``-aa 0``), ``-lr 0`` (no recursion cap), ``-lw 1e-5``, ``-ab`` 12 (rho 0.5) or 40 (0.8),
   over a sweep of ambient divisions ``-ad``, of which the fastest to 1 % is kept.
@@ -114,23 +115,32 @@ def _stage(folder: Path, kind: str, rho: float) -> Path:
     return path
 
 
-def lightsim_case(folder: Path, kind: str, rho: float, rr_depth: int, spp: int) -> dict:
+LIGHTSIM_ROULETTES = {"threshold 0.01 (default)": (5, 0.01),
+                      "Mitsuba's, from depth 5": (5, None),
+                      "Mitsuba's, from depth 64": (64, None)}
+"""Label: (rr_depth, rr_threshold) of the lightsim rows."""
+
+
+def lightsim_case(folder: Path, kind: str, rho: float, roulette: str, spp: int) -> dict:
     from lightsim.render import RenderSettings, render_channels
 
+    rr_depth, rr_threshold = LIGHTSIM_ROULETTES[roulette]
     path = _stage(folder, kind, rho)
     render_channels(path, settings=RenderSettings(spp=1, pass_spp=1, resolution=(8, 8),
-                                                  rr_depth=rr_depth, rfilter="box"),
+                                                  rr_depth=rr_depth, rr_threshold=rr_threshold,
+                                                  rfilter="box"),
                     vision=False)  # kernels compiled, not timed
     images, cpu, wall = [], 0.0, 0.0
     for seed in (0, 1):
         settings = RenderSettings(spp=spp, pass_spp=spp, resolution=(PIXELS, PIXELS),
-                                  rr_depth=rr_depth, rfilter="box", seed=seed)
+                                  rr_depth=rr_depth, rr_threshold=rr_threshold, rfilter="box",
+                                  seed=seed)
         t0, w0 = _cpu_seconds(resource.RUSAGE_SELF), time.perf_counter()
         images.append(render_channels(path, settings=settings, vision=False)[0][..., 1])
         cpu += _cpu_seconds(resource.RUSAGE_SELF) - t0
         wall += time.perf_counter() - w0
     return _scored(kind, images, rho, cpu / 2, wall / 2,
-                   f"lightsim path, rr_depth {rr_depth}, {spp} spp")
+                   f"lightsim, roulette {roulette}, {spp} spp")
 
 
 def _view_rays(kind: str) -> np.ndarray:
@@ -209,17 +219,16 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         for name, (kind, rho) in CASES.items():
-            rows = [lightsim_case(folder, kind, rho, rr, spp)
-                    for rr, spp in ((5, 256), (64, 256))]
+            rows = [lightsim_case(folder, kind, rho, roulette, 256)
+                    for roulette in LIGHTSIM_ROULETTES]
             radiance = [radiance_case(folder, kind, rho, ad) for ad in (64, 256, 1024)]
             rows.append(min(radiance, key=lambda row: row["to_1pct_s"]))
             for row in rows:
                 print(f"{name} | {row['label']} | {row['cpu_s']:.2f} | {row['wall_s']:.2f} | "
                       f"{100 * row['rms']:.2f} % | {100 * row['bias']:+.3f} % | "
                       f"{row['to_1pct_s']:.2f}")
-            best = min(rows[:2], key=lambda row: row["to_1pct_s"])
-            print(f"{name}: lightsim / Radiance CPU time to 1 %: "
-                  f"{best['to_1pct_s'] / rows[-1]['to_1pct_s']:.2f}x "
+            print(f"{name}: lightsim (default) / Radiance CPU time to 1 %: "
+                  f"{rows[0]['to_1pct_s'] / rows[-1]['to_1pct_s']:.2f}x "
                   f"(Radiance sweep: " + ", ".join(
                       f"-ad {r['label'].split()[-1]} {r['to_1pct_s']:.2f} s" for r in radiance)
                   + ")")

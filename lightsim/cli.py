@@ -68,7 +68,8 @@ def _cmd_render(args) -> int:
     spp = args.spp if args.spp is not None else preset.get(
         "spp", 65536 if (noise or args.time_budget) else 64)
     settings = RenderSettings(spp=spp, resolution=args.resolution, seed=args.seed,
-                              max_depth=args.max_depth, rr_depth=args.rr_depth, noise=noise,
+                              max_depth=args.max_depth, rr_depth=args.rr_depth,
+                              rr_threshold=args.rr_threshold or None, noise=noise,
                               time_budget_s=args.time_budget)
     result = render_scene(args.scene, args.out, parse_variant_selections(args.variant),
                           args.camera, settings, force=args.force, progress=True)
@@ -440,8 +441,10 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--max-depth", type=int, default=-1,
                         help="longest path (-1: unbounded, ended by Russian roulette)")
     render.add_argument("--rr-depth", type=int, default=5,
-                        help="depth from which Russian roulette may end paths (5; a closed, "
-                             "bright room renders faster to equal error with 32-64)")
+                        help="depth from which Russian roulette may end paths (5)")
+    render.add_argument("--rr-threshold", type=float, default=0.01,
+                        help="throughput below which Russian roulette plays (0.01; 0 for "
+                             "Mitsuba's rule)")
     render.add_argument("--force", action="store_true", help="overwrite existing outputs")
     render.set_defaults(func=_cmd_render)
 

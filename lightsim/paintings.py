@@ -78,7 +78,8 @@ def painting_illuminance(scene_path, variants, camera, settings, ids: np.ndarray
     translation = translate_stage(info, camera, white_paintings=True)
     height, width = ids.shape
     scene_dict, integrator = assemble(translation.scene, translation.portals,
-                                      settings.max_depth, settings.rr_depth)
+                                      settings.max_depth, settings.rr_depth,
+                                      settings.rr_threshold)
     scene_dict["sensor"] = sensor_dict(translation.camera, width, height, 1, "box")
     try:
         scene = mi.load_dict(scene_dict)

@@ -55,6 +55,12 @@ class RenderSettings:
         Russian roulette: a closed room's interreflections are not cut short).
     rr_depth : int
         Depth from which Russian roulette may end a path.
+    rr_threshold : float or None
+        Russian roulette of the JIT variants' integrator: a path whose throughput has fallen
+        below this survives with probability throughput / rr_threshold, so survivors carry
+        rr_threshold and none is boosted above it (None: Mitsuba's rule, survival =
+        throughput up to 0.95 from ``rr_depth`` on, which boosts the few survivors of a dim
+        room 30-1000 times). The scalar variants' ``path`` always uses Mitsuba's rule.
     pass_spp : int
         Samples per pixel per pass (checkpoint and noise-estimate granularity).
     rfilter : str
@@ -74,6 +80,7 @@ class RenderSettings:
     seed: int = 0
     max_depth: int = -1
     rr_depth: int = 5
+    rr_threshold: float | None = 0.01
     pass_spp: int = 16
     rfilter: str = "box"
     noise: float | None = None
@@ -86,6 +93,10 @@ class RenderSettings:
             raise SceneError(f"--max-depth {self.max_depth} must be -1 or at least 1")
         if self.rr_depth < 1:
             raise SceneError(f"rr_depth {self.rr_depth} must be at least 1")
+        if self.rr_threshold is not None and not (np.isfinite(self.rr_threshold)
+                                                  and 0 < self.rr_threshold <= 1):
+            raise SceneError(f"--rr-threshold {self.rr_threshold:g} must be within (0, 1] "
+                             "(or 0 for Mitsuba's roulette)")
         if self.resolution is not None:
             w, h = self.resolution
             if not (1 <= w <= MAX_RESOLUTION and 1 <= h <= MAX_RESOLUTION):
@@ -241,7 +252,8 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
     width, height = settings.resolution or translation.camera.default_resolution()
     try:
         scene_dict, integrator = assemble(translation.scene, translation.portals,
-                                          settings.max_depth, settings.rr_depth)
+                                          settings.max_depth, settings.rr_depth,
+                                          settings.rr_threshold)
     except ValueError as error:
         raise SceneError(str(error), file=str(scene_path)) from None
     if vision:
@@ -360,6 +372,7 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
         "seed": int(settings.seed),
         "max_depth": int(settings.max_depth),
         "rr_depth": int(settings.rr_depth),
+        "rr_threshold": settings.rr_threshold,
         "integrator": "path" if integrator is None else integrator.to_string(),
         "sampling": sampling,
         "mitsuba_variant": choice.variant,

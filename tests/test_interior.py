@@ -105,7 +105,7 @@ def test_sky_through_a_skylight_matches_the_rectangle_formula(tmp_path, portal):
     xyz, record = render_xyz(path, settings=RenderSettings(spp=spp, resolution=(8, 8),
                                                            rfilter="box", pass_spp=spp // 8))
     expected = RHO * _rect_corner_E(luminance, 2 * HALF_HOLE, 2 * HALF_HOLE, HEIGHT) / math.pi
-    assert record["integrator"].startswith("lightsim interior" if portal else "path")
+    assert record["integrator"].startswith(f"lightsim interior ({int(portal)} portals")
     # The camera sees 0.2 m around the corner point, where E varies by a few per cent.
     assert xyz[..., 1].mean() == pytest.approx(expected, rel=0.05)
     # At the centre pixels (within 1.3 cm of the corner) the closed form holds to 2 %.

@@ -135,11 +135,13 @@ def test_flames_are_the_spherical_area_lights_picked_by_flux():
     np.testing.assert_allclose(flames[1].centre, (1, 0, 0), atol=1e-6)
 
 
-def test_a_scene_with_flames_is_rendered_by_the_interior_integrator():
+def test_every_scene_is_rendered_by_the_interior_integrator():
     from lightsim.mitsuba.interior import assemble
 
     mi = _mi()
     scene, integrator = assemble({"type": "scene", "flame": _flame(mi, (0, 0, 0))})
-    assert integrator is not None and "flame patch" in integrator.to_string()
-    scene, integrator = assemble({"type": "scene", "lamp": {"type": "point", "intensity": 1.0}})
-    assert integrator is None and scene["integrator"]["type"] == "path"
+    assert "flame patch" in integrator.to_string()
+    assert "roulette below throughput 0.01" in integrator.to_string()
+    scene, integrator = assemble({"type": "scene", "lamp": {"type": "point", "intensity": 1.0}},
+                                 rr_threshold=None)
+    assert "integrator" not in scene and "Mitsuba roulette" in integrator.to_string()

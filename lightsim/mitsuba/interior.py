@@ -202,7 +202,7 @@ def scene_flames(scene) -> list:
 
 def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
                         daylight: Daylight | None = None, sun_mis: bool = True,
-                        flame_patch: bool = True):
+                        flame_patch: bool = True, rr_threshold: float | None = None):
     """A Mitsuba integrator object (current variant, JIT variants only).
 
     Parameters
@@ -211,6 +211,10 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
         Longest path (-1: unbounded, ended by Russian roulette).
     rr_depth : int
         Depth from which Russian roulette may end paths.
+    rr_threshold : float, optional
+        None: Mitsuba's roulette (survival = throughput, at most 0.95, from ``rr_depth`` on).
+        A value t: a path survives with probability throughput / t once its throughput has
+        fallen below t, so that survivors carry t and no path is boosted past it.
     portals : sequence of Portal
         The room's openings; with none the daylight (if any) must be in the scene itself.
     daylight : Daylight, optional
@@ -232,6 +236,9 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
             super().__init__(props)
             self.max_depth = max_depth if max_depth >= 0 else 2**31 - 1
             self.rr_depth = rr_depth
+            # survival = min(throughput * rr_scale, rr_cap)
+            self.rr_scale, self.rr_cap = (1.0, 0.95) if rr_threshold is None else (
+                1.0 / rr_threshold, 1.0)
             self.sun_mis = sun_mis
             self.flame_patch = flame_patch
             self.flames, self.flames_of = [], None
@@ -487,8 +494,8 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
                 beta *= bsdf_weight
                 beta_max = dr.max(mi.unpolarized_spectrum(beta))
                 active &= beta_max != 0
-                rr_prob = dr.minimum(beta_max * eta * eta, 0.95)
-                roulette = depth >= self.rr_depth
+                rr_prob = dr.minimum(beta_max * eta * eta * self.rr_scale, self.rr_cap)
+                roulette = (depth >= self.rr_depth) & (rr_prob < 1.0)
                 beta[roulette] *= dr.rcp(rr_prob)
                 active &= ~roulette | (sampler.next_1d() < rr_prob)
                 depth += 1
@@ -550,7 +557,9 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
 
         def to_string(self):
             patch = ", flame patch" if self.flame_patch else ""
-            return f"lightsim interior ({self.n_portals} portals{patch})"
+            roulette = ("Mitsuba roulette" if rr_threshold is None
+                        else f"roulette below throughput {rr_threshold:g}")
+            return f"lightsim interior ({self.n_portals} portals{patch}, {roulette})"
 
     return Interior(mi.Properties())
 
@@ -559,13 +568,15 @@ ENVIRONMENT_TYPES = ("sunsky", "envmap", "constant")
 """Mitsuba emitter types that are environments (what a portal lets in)."""
 
 
-def assemble(scene: dict, portals=(), max_depth: int = -1, rr_depth: int = 5):
+def assemble(scene: dict, portals=(), max_depth: int = -1, rr_depth: int = 5,
+             rr_threshold: float | None = 0.01):
     """(Mitsuba scene dict, integrator object or None) for a translated scene.
 
-    On a JIT variant a scene with flames (spherical area lights) or with portals and an
-    environment gets :func:`interior_integrator` (the environment taken out of the scene and
-    handed to it); otherwise the scene gets Mitsuba's ``path`` integrator with the same depth
-    and roulette, and the integrator returned is None.
+    On a JIT variant every scene gets :func:`interior_integrator` with the roulette of
+    ``rr_threshold``; a scene with portals and an environment has the environment taken out
+    of the scene and handed to it. On the scalar variants the scene gets Mitsuba's ``path``
+    integrator with the same depth and Mitsuba's roulette, and the integrator returned is
+    None.
     """
     from lightsim.mitsuba.variant import mitsuba as choose
 
@@ -573,16 +584,15 @@ def assemble(scene: dict, portals=(), max_depth: int = -1, rr_depth: int = 5):
     scene = dict(scene)
     environments = [k for k, v in scene.items()
                     if isinstance(v, dict) and v.get("type") in ENVIRONMENT_TYPES]
-    flames = any(isinstance(v, dict) and v.get("type") == "sphere" and "emitter" in v
-                 for v in scene.values())
-    jit = choice.variant.startswith(("llvm_", "cuda_"))
-    if jit and portals and environments:
-        if len(environments) > 1:
-            raise ValueError("portals with more than one environment light are not supported")
-        daylight = daylight_from_emitter(scene.pop(environments[0]))
-        return scene, interior_integrator(max_depth, rr_depth, portals, daylight)
-    if jit and flames:
-        return scene, interior_integrator(max_depth, rr_depth)
+    if choice.variant.startswith(("llvm_", "cuda_")):
+        if portals and environments:
+            if len(environments) > 1:
+                raise ValueError("portals with more than one environment light are not "
+                                 "supported")
+            daylight = daylight_from_emitter(scene.pop(environments[0]))
+            return scene, interior_integrator(max_depth, rr_depth, portals, daylight,
+                                              rr_threshold=rr_threshold)
+        return scene, interior_integrator(max_depth, rr_depth, rr_threshold=rr_threshold)
     scene["integrator"] = {"type": "path", "max_depth": int(max_depth),
                            "rr_depth": int(rr_depth)}
     return scene, None
