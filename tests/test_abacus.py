@@ -27,11 +27,29 @@ def test_candle_spectrum_reaches_its_cct_and_carries_an_intensity():
     assert spectra.luminance_of(candle.spd) > 0
 
 
+def _cct(sd):
+    import colour
+
+    xyz = colour.sd_to_XYZ(sd.copy().align(colour.SpectralShape(360, 780, 1)))
+    return colour.temperature.uv_to_CCT_Ohno2013(colour.UCS_to_uv(colour.XYZ_to_UCS(xyz)))[0]
+
+
 def test_soot_emissivity_raises_the_cct_above_the_planck_temperature():
+    """A 1900 K candle is a 1717 K Planck radiator seen through soot: its grey body has the CCT
+    of its temperature, and the soot's lambda^-1.39 tilts 450 nm against 650 nm by exactly
+    (450 / 650)^-1.39 on top of Planck's law (written out here)."""
     temperature = flame_temperature_for_cct(1900.0)
-    assert temperature < 1900.0
-    grey = sd_flame(1900.0, alpha=0.0)
-    assert grey.values.argmax() > sd_flame(1900.0).values.argmax() - 1  # both peak in the IR
+    assert temperature == pytest.approx(1717.4, abs=1.0)
+    assert _cct(sd_flame(temperature)) == pytest.approx(1900.0, abs=2.0)
+    assert _cct(sd_flame(temperature, alpha=0.0)) == pytest.approx(temperature, abs=2.0)
+    c2 = 1.438777e-2  # m K, the second radiation constant
+
+    def planck(nm):
+        return (nm * 1e-9) ** -5 / math.expm1(c2 / (nm * 1e-9 * temperature))
+
+    flame = sd_flame(temperature)
+    assert flame[450] / flame[650] == pytest.approx(
+        planck(450) / planck(650) * (450 / 650) ** -1.39, rel=3e-4)  # c2 rounded in colour
 
 
 @pytest.mark.parametrize("date, calendar, expected", [

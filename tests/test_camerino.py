@@ -4,7 +4,10 @@ import json
 
 import pytest
 
+import abacus
+
 from lightsim.render import RenderSettings, render_xyz
+from lightsim.usd.stage import open_stage
 from scenes.camerino import DEFAULT_SCENE, PAINTINGS, build_camerino
 from scenes.compliance import check_compliance
 from scenes.textures import TEXTURES
@@ -58,7 +61,12 @@ def test_every_lighting_hypothesis_renders_without_warnings(variant):
                              settings=RenderSettings(spp=2, resolution=(24, 16)))
     assert record["warnings"] == []
     assert xyz[..., 1].mean() > 0
-    assert all(light.get("abacus_source", "x") for light in record["lights"])
+    # every light the render used comes from the abacus (skies included), by name
+    stage = open_stage(DEFAULT_SCENE, {"lighting": variant}).stage
+    for light in record["lights"]:
+        source = stage.GetPrimAtPath(light["prim"]).GetAttribute("abacus:source").Get()
+        assert abacus.get(source).name == source
+        assert light.get("abacus_source", source) == source
 
 
 def test_night_is_darker_than_day(tmp_path):

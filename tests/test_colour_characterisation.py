@@ -19,12 +19,17 @@ def test_models_are_chosen_by_leave_one_out_not_training_error():
     assert models[report["chosen"]]["loo_mean"] == min(m["loo_mean"] for m in models.values())
 
 
-@pytest.mark.parametrize("camera", CAMERAS)
-def test_root_polynomial_beats_the_matrix_out_of_sample(camera):
+@pytest.mark.parametrize("camera, ratio", [("Nikon 5100 (NPL)", 0.70),
+                                           ("Sigma SDMerill (NPL)", 0.58),
+                                           ("Canon EOS 5D Mark II", 0.77)])
+def test_root_polynomial_beats_the_matrix_out_of_sample(camera, ratio):
+    """Leave-one-out CIEDE2000 of the degree-2 root-polynomial over Cheung's 3x3 matrix,
+    measured 0.70, 0.58, 0.77: held within 15 %, and the root-polynomial is the one chosen."""
     _, report = fit_profile(simulate_patch_rgb(camera, "LED-B3"), reference_xyz())
     models = report["delta_e2000"]
-    best = models[report["chosen"]]["loo_mean"]
-    assert best <= models["Cheung 2004 (3x3)"]["loo_mean"] + 1e-9
+    root = models["Finlayson 2015 root-polynomial, degree 2"]["loo_mean"]
+    assert root <= 1.15 * ratio * models["Cheung 2004 (3x3)"]["loo_mean"]
+    assert report["chosen"] == "Finlayson 2015 root-polynomial, degree 2"
 
 
 def test_canon_meets_the_targets_under_a_4000_k_led():

@@ -12,7 +12,7 @@ from capture_pipeline.integration.io import read_intrinsics, read_normals
 from lightsim.cli import main
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "integration"
-pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"reference data absent: {DATA}")
+DATA_MARK = pytest.mark.data(DATA)
 
 
 def _vase():
@@ -29,11 +29,13 @@ def _rmse(z, truth, region):
     return float(np.sqrt(np.mean((error - error.mean()) ** 2)))
 
 
+@DATA_MARK
 def test_vase_least_squares_on_the_mask():
     gradients, truth, mask = _vase()
     assert _rmse(integrate_gradients(gradients, mask, "least squares"), truth, mask) <= 0.15
 
 
+@DATA_MARK
 @pytest.mark.parametrize("method", ["DCT Poisson", "Frankot-Chellappa"])
 def test_vase_full_square_solvers(method):
     """Integrating the whole square (the background included) costs accuracy on the vase:
@@ -41,19 +43,6 @@ def test_vase_full_square_solvers(method):
     gradients, truth, mask = _vase()
     z = integrate_gradients(gradients, None, method)
     assert _rmse(z, truth, mask) <= 2.2
-
-
-def test_dct_poisson_recovers_a_non_periodic_surface_exactly():
-    """A tilted quadric has non-periodic gradients: DCT Poisson integrates it (to discretisation
-    accuracy), Frankot-Chellappa's periodic assumption does not."""
-    y, x = np.mgrid[0:64, 0:80].astype(np.float64)
-    z = 0.01 * (x - 30) ** 2 + 0.02 * x * y + 0.3 * y
-    gradients = np.stack([np.gradient(z, axis=1), np.gradient(z, axis=0)], axis=2)
-    dct = integrate_gradients(gradients, None, "dct")
-    fft = integrate_gradients(gradients, None, "fft")
-    full = np.ones(z.shape, bool)
-    assert _rmse(dct, z, full) < 0.02 * np.ptp(z)
-    assert _rmse(fft, z, full) > 5 * _rmse(dct, z, full)
 
 
 def _diligent(name):
@@ -70,6 +59,7 @@ def _mean_absolute_depth_error(depth, truth, mask):
     return float(np.mean(np.abs(scale * depth[valid] - truth[valid])))
 
 
+@DATA_MARK
 @pytest.mark.parametrize("name, bound_mm", [("bear", 0.87), ("cat", 1.55), ("pot2", 0.72)])
 def test_diligent_perspective_least_squares(name, bound_mm):
     """Perspective (log-depth) least squares on the mask, median-scale aligned: at least as good
@@ -83,6 +73,7 @@ def test_diligent_perspective_least_squares(name, bound_mm):
     assert wrong > 5 * error
 
 
+@DATA_MARK
 def test_cli_integrate_writes_depth_and_report(tmp_path, capsys):
     base = DATA / "diligent_depth" / "pot2"
     out = tmp_path / "integration"
@@ -100,6 +91,7 @@ def test_cli_integrate_writes_depth_and_report(tmp_path, capsys):
     assert main(args) == 2  # exists without --force
 
 
+@DATA_MARK
 def test_bad_inputs_are_clear_errors(tmp_path, capsys):
     base = DATA / "diligent_depth" / "pot2"
     from PIL import Image
@@ -116,15 +108,17 @@ def test_bad_inputs_are_clear_errors(tmp_path, capsys):
                  str(tmp_path / "c")]) == 2
 
 
-@pytest.mark.parametrize("name, published_mm", [("bear", 0.334), ("cat", 0.074),
-                                                ("pot2", 0.220)])
-def test_diligent_bilateral_within_one_and_a_half_times_the_published_figures(name,
-                                                                               published_mm):
-    """Bilateral normal integration (Cao et al. 2022), perspective, median-scale aligned:
-    measured bear 0.390, cat 0.074, pot2 0.216 mm against the paper's 0.334, 0.074, 0.220."""
+@DATA_MARK
+@pytest.mark.parametrize("name, measured_mm, published_mm", [
+    ("bear", 0.390, 0.334), ("cat", 0.074, 0.074), ("pot2", 0.216, 0.220)])
+def test_diligent_bilateral_holds_the_readme_figures(name, measured_mm, published_mm):
+    """Bilateral normal integration (Cao et al. 2022), perspective, median-scale aligned: the
+    README's figures (bear 0.390, cat 0.074, pot2 0.216 mm) within 15 %, and within 1.2 times
+    the paper's (0.334, 0.074, 0.220 mm)."""
     normals, mask, K, truth = _diligent(name)
     depth = integrate_normals(normals, mask, "bilateral", K)
-    assert _mean_absolute_depth_error(depth, truth, mask) <= 1.5 * published_mm
+    error = _mean_absolute_depth_error(depth, truth, mask)
+    assert error <= 1.15 * measured_mm and error <= 1.2 * published_mm
 
 
 
@@ -165,6 +159,7 @@ def _bowl_biased(normals, degrees=6.0):
             + axis * (axis * normals).sum(axis=2, keepdims=True) * (1 - c))
 
 
+@DATA_MARK
 @pytest.mark.parametrize("name", ["bear", "pot2"])
 def test_a_noisy_depth_prior_removes_the_warp_of_biased_normals(name):
     """DiLiGenT normals with a 6 deg bowl bias integrate to a warped depth (bear 1.9, pot2

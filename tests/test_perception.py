@@ -29,6 +29,30 @@ def test_mes2_solution_satisfies_both_equations(lp, sp):
         assert float(lmes) < lp
 
 
+def _mes2_fixed_point(lp, ls):
+    """CIE 191:2010's own algorithm, written out independently: start from m = 0.5, alternate
+    L_mes = (m L_p + (1 - m) L_s V'(555)) / (m + (1 - m) V'(555)) and m = a + b log10 L_mes,
+    with V'(555) read from the CIE 1951 scotopic table (colour-science), not the module's 683 /
+    1699."""
+    import colour
+
+    v_prime = colour.colorimetry.SDS_LEFS_SCOTOPIC["CIE 1951 Scotopic Standard Observer"][555]
+    m = 0.5
+    for _ in range(500):
+        lmes = (m * lp + (1 - m) * ls * v_prime) / (m + (1 - m) * v_prime)
+        m = min(max(0.7670 + 0.3334 * np.log10(lmes), 0.0), 1.0)
+    return lmes, m
+
+
+@pytest.mark.parametrize("lp", [0.005, 0.02, 0.1, 0.5, 1.0, 2.0, 5.0])
+@pytest.mark.parametrize("sp", [0.5, 0.8, 1.3, 2.0, 2.5])
+def test_mes2_agrees_with_the_standards_fixed_point_iteration(lp, sp):
+    lmes, m = mesopic_adaptation_CIE191(lp, lp * sp)
+    expected_lmes, expected_m = _mes2_fixed_point(lp, lp * sp)
+    assert float(lmes) == pytest.approx(expected_lmes, rel=1e-3)
+    assert float(m) == pytest.approx(expected_m, abs=1e-3)
+
+
 def test_mes2_range_limits():
     assert float(mesopic_adaptation_CIE191(10.0, 25.0)[1]) == 1.0
     assert float(mesopic_adaptation_CIE191(10.0, 25.0)[0]) == pytest.approx(10.0)

@@ -10,7 +10,7 @@ import pytest
 from lightsim.cli import main
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "ps" / "diligent_ball"
-pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"reference data absent: {DATA}")
+DATA_MARK = pytest.mark.data(DATA)
 
 
 def _angular_error(normals, mask):
@@ -21,6 +21,7 @@ def _angular_error(normals, mask):
     return float(np.degrees(np.arccos(cosine))[mask].mean())
 
 
+@DATA_MARK
 @pytest.mark.parametrize("method, bound_deg", [("ls", 4.5), ("robust", 2.5)])
 def test_diligent_ball_mean_angular_error(tmp_path, method, bound_deg):
     """Least squares 4.15 deg (published 4.10 with all 96 images), trimmed robust 2.08 deg."""
@@ -41,6 +42,7 @@ def test_diligent_ball_mean_angular_error(tmp_path, method, bound_deg):
         assert (out / name).is_file()
 
 
+@DATA_MARK
 def test_mismatched_or_broken_datasets_are_clear_errors(tmp_path, capsys):
     import shutil
 
@@ -91,6 +93,7 @@ def _angles_deg(a, b):
     return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=1), -1, 1)))
 
 
+@pytest.mark.data(DATA.parent / "psbox_sample")
 def test_calibrate_lights_cli_on_the_psbox_probes(tmp_path):
     """The real PSBox probes through the command (circle_data.txt beside the images, read in
     PSBox's bottom-up convention) against PSBox's own calibration (tests/data/psbox): each

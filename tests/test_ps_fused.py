@@ -4,12 +4,12 @@ import numpy as np
 import pytest
 
 from capture_pipeline.ps import fused
-from tests.test_ps import DATA, _rendered_nearby_capture
+from tests.test_ps import DATA, DATA_MARK, _rendered_nearby_capture
 
-pytestmark = [pytest.mark.skipif(not DATA.is_dir(), reason=f"reference data absent: {DATA}"),
-              pytest.mark.skipif(not fused.available(), reason="no LLVM: fused kernels off")]
+pytestmark = pytest.mark.skipif(not fused.available(), reason="no LLVM: fused kernels off")
 
 
+@DATA_MARK
 def test_fused_least_squares_equals_woodham_on_the_diligent_ball():
     """Normals to 1e-6 and albedo to 1e-6 relative, the same NaN pixels."""
     from capture_pipeline.ps.dataset import read_diligent
@@ -42,6 +42,7 @@ def test_fused_nearby_equals_the_first_numpy_iteration(groups):
     assert np.all(scale > 0)
 
 
+@DATA_MARK
 def test_fused_residual_and_shadow_counts_equal_numpy():
     """The kernel's RMS residual and shadowed-observation counts are those computed in numpy
     from its own normals and albedo (DiLiGenT ball)."""

@@ -11,9 +11,10 @@ from lightsim.cli import main
 from tests.test_ps import (DATA, _angular_error, _rendered_nearby_capture, _write_layout,
                            _write_rig)
 
-pytestmark = pytest.mark.skipif(not DATA.is_dir(), reason=f"reference data absent: {DATA}")
+DATA_MARK = pytest.mark.data(DATA)
 
 
+@DATA_MARK
 @pytest.mark.parametrize("method", ["ls", "robust"])
 def test_tiled_route_equals_the_in_memory_route_on_the_diligent_ball(tmp_path, method):
     """48 real frames solved in 16-row bands under a 400 MB budget give the in-memory
@@ -34,6 +35,7 @@ def test_tiled_route_equals_the_in_memory_route_on_the_diligent_ball(tmp_path, m
     assert not (bands / ".tiles").exists()
 
 
+@DATA_MARK
 def test_an_interrupted_tiled_run_resumes_from_its_finished_bands(tmp_path):
     """Stopped after 5 of 32 bands, a rerun solves only the other 27 and writes the same maps
     as an uninterrupted run; a rerun with other parameters is refused, --force restarts."""
@@ -91,6 +93,7 @@ def test_tiled_nearby_leds_and_flat_frames_on_a_rendered_capture(tmp_path):
                  str(tmp_path / "x"), "--method", "near", *flat, *budget]) == 2
 
 
+@DATA_MARK
 def test_memory_budget_parsing_and_too_small_budgets(tmp_path, capsys):
     from capture_pipeline.ps.tiled import band_rows, parse_memory
 

@@ -1,7 +1,6 @@
 """The reference real-time shader and the validation tool."""
 
 import json
-import math
 import shutil
 import subprocess
 
@@ -159,7 +158,6 @@ def test_exported_shaders_compile(tmp_path, lang, args):
     result = subprocess.run([validator, *args, *output, str(source)] if output else
                             [validator, *args, str(source)], capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
-    assert math.isfinite(len(text))
 
 
 def _normal_mapped_painting(path):
