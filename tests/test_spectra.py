@@ -26,6 +26,27 @@ def test_film_y_to_luminance_constant():
     assert film_y * spectra.LUMINANCE_PER_FILM_Y == pytest.approx(flat, rel=3e-4)
 
 
+def test_luminance_agrees_with_colour_science():
+    """683 lm/W times the integral of V against colour-science's own luminous flux (its K_m and
+    its CIE 1924 photopic table), for a flat and a Planck spectrum."""
+    import colour
+
+    wavelengths = spectra.WAVELENGTHS_NM
+    planck = colour.colorimetry.planck_law(wavelengths * 1e-9, 2856.0) * 1e-9
+    for values in (np.ones_like(wavelengths), planck):
+        sd = colour.SpectralDistribution(values, wavelengths)
+        assert spectra.luminance(values) == pytest.approx(colour.luminous_flux(sd), rel=1e-4)
+
+
+def test_srgb_encoding_agrees_with_colour_science():
+    from lightsim.display import srgb_encode
+    import colour
+
+    linear = np.concatenate([np.linspace(0.0, 0.004, 41), np.linspace(0.004, 1.0, 200)])
+    np.testing.assert_allclose(srgb_encode(linear), colour.cctf_encoding(linear, "sRGB"),
+                               atol=1e-7)
+
+
 @pytest.mark.parametrize("rgb", [(1, 1, 1), (1, 0.2, 0.1), (0.0, 0.0, 1.0)])
 def test_rgb_emission_has_the_usdlux_luminance(rgb):
     radiance = spectra.rgb_emission_spectrum(rgb, 250.0)
