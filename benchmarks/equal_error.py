@@ -18,8 +18,8 @@ For each, the CPU time (user + system, this process or Radiance's) and ``time to
 (RMS / 1 %)^2 (Monte Carlo error falls as 1/sqrt(time)) are reported for:
 
 * lightsim (``render_channels``, XYZ only, unbounded paths: the interior integrator) with its
-  default roulette (a path plays only once its throughput is below 0.01), and with Mitsuba's
-  rule (survival = throughput) from depths 5 and 64;
+  threshold roulette (a path plays only once its throughput is below 0.05, the default, or
+  0.01), and with Mitsuba's rule (survival = throughput) from depths 5 and 64;
 * Radiance's ``rtrace`` (from the ``pyradiance`` wheel) in Monte Carlo mode: no ambient cache
   (``-aa 0``), ``-lr 0`` (no recursion cap), ``-lw 1e-5``, ``-ab`` 12 (rho 0.5) or 40 (0.8),
   over a sweep of ambient divisions ``-ad``, of which the fastest to 1 % is kept.
@@ -115,7 +115,8 @@ def _stage(folder: Path, kind: str, rho: float) -> Path:
     return path
 
 
-LIGHTSIM_ROULETTES = {"threshold 0.01 (default)": (5, 0.01),
+LIGHTSIM_ROULETTES = {"threshold 0.05 (default)": (5, 0.05),
+                      "threshold 0.01": (5, 0.01),
                       "Mitsuba's, from depth 5": (5, None),
                       "Mitsuba's, from depth 64": (64, None)}
 """Label: (rr_depth, rr_threshold) of the lightsim rows."""
@@ -227,11 +228,13 @@ def main():
                 print(f"{name} | {row['label']} | {row['cpu_s']:.2f} | {row['wall_s']:.2f} | "
                       f"{100 * row['rms']:.2f} % | {100 * row['bias']:+.3f} % | "
                       f"{row['to_1pct_s']:.2f}")
-            print(f"{name}: lightsim (default) / Radiance CPU time to 1 %: "
-                  f"{rows[0]['to_1pct_s'] / rows[-1]['to_1pct_s']:.2f}x "
-                  f"(Radiance sweep: " + ", ".join(
-                      f"-ad {r['label'].split()[-1]} {r['to_1pct_s']:.2f} s" for r in radiance)
-                  + ")")
+            radiance_s = rows[-1]["to_1pct_s"]
+            print(f"{name}: lightsim / Radiance CPU time to 1 %: " + ", ".join(
+                f"{roulette} {row['to_1pct_s'] / radiance_s:.2f}x"
+                for roulette, row in zip(LIGHTSIM_ROULETTES, rows))
+                + " (Radiance sweep: " + ", ".join(
+                    f"-ad {r['label'].split()[-1]} {r['to_1pct_s']:.2f} s" for r in radiance)
+                + ")")
     print(f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
 
 

@@ -442,9 +442,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="longest path (-1: unbounded, ended by Russian roulette)")
     render.add_argument("--rr-depth", type=int, default=5,
                         help="depth from which Russian roulette may end paths (5)")
-    render.add_argument("--rr-threshold", type=float, default=0.01,
-                        help="throughput below which Russian roulette plays (0.01; 0 for "
-                             "Mitsuba's rule)")
+    render.add_argument("--rr-threshold", type=float, default=0.05,
+                        help="throughput below which Russian roulette plays (0.05; 0.01 for "
+                             "a closed bright room; 0 for Mitsuba's rule)")
     render.add_argument("--force", action="store_true", help="overwrite existing outputs")
     render.set_defaults(func=_cmd_render)
 

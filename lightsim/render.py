@@ -80,7 +80,7 @@ class RenderSettings:
     seed: int = 0
     max_depth: int = -1
     rr_depth: int = 5
-    rr_threshold: float | None = 0.01
+    rr_threshold: float | None = 0.05
     pass_spp: int = 16
     rfilter: str = "box"
     noise: float | None = None

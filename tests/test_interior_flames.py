@@ -141,7 +141,7 @@ def test_every_scene_is_rendered_by_the_interior_integrator():
     mi = _mi()
     scene, integrator = assemble({"type": "scene", "flame": _flame(mi, (0, 0, 0))})
     assert "flame patch" in integrator.to_string()
-    assert "roulette below throughput 0.01" in integrator.to_string()
+    assert "roulette below throughput 0.05" in integrator.to_string()
     scene, integrator = assemble({"type": "scene", "lamp": {"type": "point", "intensity": 1.0}},
                                  rr_threshold=None)
     assert "integrator" not in scene and "Mitsuba roulette" in integrator.to_string()

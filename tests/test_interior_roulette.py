@@ -52,8 +52,9 @@ def _relative_error(rho, rr_threshold, rr_depth=5, seed=0):
 
 
 @pytest.mark.parametrize("rho", [0.5, 0.8])
-def test_threshold_roulette_keeps_the_integrating_sphere_mean(rho):
-    bias, rms = _relative_error(rho, 0.01)
+@pytest.mark.parametrize("threshold", [0.01, 0.05])
+def test_threshold_roulette_keeps_the_integrating_sphere_mean(rho, threshold):
+    bias, rms = _relative_error(rho, threshold)
     # the mean of 1024 pixels has a standard error of rms / 32
     assert abs(bias) < max(4 * rms / 32, 1e-4), (bias, rms)
 

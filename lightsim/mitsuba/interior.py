@@ -569,7 +569,7 @@ ENVIRONMENT_TYPES = ("sunsky", "envmap", "constant")
 
 
 def assemble(scene: dict, portals=(), max_depth: int = -1, rr_depth: int = 5,
-             rr_threshold: float | None = 0.01):
+             rr_threshold: float | None = 0.05):
     """(Mitsuba scene dict, integrator object or None) for a translated scene.
 
     On a JIT variant every scene gets :func:`interior_integrator` with the roulette of
