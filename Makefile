@@ -8,7 +8,7 @@ STAMP := $(VENV)/.lightsim-installed
 DEMO_OUT ?= out/demo
 # Each view renders until its view noise reaches DEMO_NOISE or DEMO_BUDGET runs out.
 DEMO_NOISE ?= 4%
-DEMO_BUDGET ?= 100s
+DEMO_BUDGET ?= 80s
 DEMO_RESOLUTION ?= 360x240
 # The visitor's view from the room's corner: portrait, window, sun on the floor, candles.
 DEMO_CAMERA ?= /Camerino/Cameras/Room
