@@ -202,7 +202,8 @@ def test_quadric_decimation_keeps_the_relief_better_than_subsampling():
     assert not np.isnan(h_quadric).any()
     rms_quadric = np.sqrt(np.mean((h_quadric - depth) ** 2))
     rms_uniform = np.sqrt(np.nanmean((h_uniform - depth) ** 2))
-    assert rms_quadric < 0.4 * rms_uniform and rms_quadric < 0.02 * np.ptp(depth)
+    # measured 0.0051 against 0.0272 mm (ratio 0.189): the README's 5x, held within 15 %
+    assert rms_quadric < 0.22 * rms_uniform and rms_quadric < 0.02 * np.ptp(depth)
     # st stays the affine map of (x, y) that the full grid defines.
     np.testing.assert_allclose(decimated.st[:, 0], decimated.vertices[:, 0] / (159 * 0.1),
                                atol=1e-9)

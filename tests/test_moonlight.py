@@ -25,7 +25,9 @@ TIVOLI = (41.963, 12.796)
     (TIVOLI, (2026, 12, 16), 20.0, "gregorian"),
 ])
 def test_moon_position_and_phase_against_pyephem(site, date, hours_ut, calendar):
-    """Topocentric, unrefracted: within 0.2 deg, lit fraction within 0.01, distance 0.3 %."""
+    """Topocentric, unrefracted, the README's figures within 15 %: elevation 0.06 deg,
+    azimuth 0.1 deg, lit fraction 0.008, distance 0.07 % (measured at worst 0.061, 0.096,
+    0.0079 and 0.074 %)."""
     ephem = pytest.importorskip("ephem")
     jd = julian_day(date[0], date[1], date[2] + hours_ut / 24.0, calendar)
     observer = ephem.Observer()
@@ -34,10 +36,10 @@ def test_moon_position_and_phase_against_pyephem(site, date, hours_ut, calendar)
     observer.date = ephem.Date(jd - 2415020.0)  # Dublin Julian Day; Julian calendar before 1582
     moon = ephem.Moon(observer)
     elevation, azimuth, distance = moon_position(jd, *site, refraction=False)
-    assert elevation == pytest.approx(math.degrees(moon.alt), abs=0.2)
-    assert (azimuth - math.degrees(moon.az) + 180.0) % 360.0 - 180.0 == pytest.approx(0, abs=0.2)
-    assert illuminated_fraction(phase_angle_deg(jd)) == pytest.approx(moon.moon_phase, abs=0.01)
-    assert distance == pytest.approx(moon.earth_distance * 149597870.7, rel=0.003)
+    assert elevation == pytest.approx(math.degrees(moon.alt), abs=0.07)
+    assert (azimuth - math.degrees(moon.az) + 180.0) % 360.0 - 180.0 == pytest.approx(0, abs=0.115)
+    assert illuminated_fraction(phase_angle_deg(jd)) == pytest.approx(moon.moon_phase, abs=0.0092)
+    assert distance == pytest.approx(moon.earth_distance * 149597870.7, rel=0.00085)
 
 
 def test_moonlight_follows_krisciunas_and_schaefer():

@@ -196,8 +196,8 @@ def _rendered_nearby_capture(flat: bool = False, groups: bool = False, alpha: fl
 
 
 def test_nearby_led_photometric_stereo_on_a_rendered_capture():
-    """Nearby-light model: mean angular error <= 1 deg (measured 0.27, max 1.6); treating the
-    same 32 LEDs as distant lights is measurably worse (measured 5.0 deg mean)."""
+    """Nearby-light model: mean angular error 0.27 deg (measured 0.274, max 1.6; held within
+    15 %); treating the same 32 LEDs as distant lights gives 5.0 deg (held within 15 %)."""
     from capture_pipeline.ps import estimate_normals
     from capture_pipeline.ps.nearby import estimate_nearby
 
@@ -209,8 +209,8 @@ def test_nearby_led_photometric_stereo_on_a_rendered_capture():
     near, _, _ = estimate_nearby(images, leds, px, py, pixel_size)
     distant, _ = estimate_normals(images[..., None], leds / np.linalg.norm(leds, axis=1,
                                                                             keepdims=True))
-    assert angular(near).mean() <= 1.0
-    assert angular(distant).mean() > 3 * angular(near).mean()
+    assert angular(near).mean() <= 0.31
+    assert 4.25 <= angular(distant).mean() <= 5.75
 
 
 def test_flat_field_corrects_distant_light_normals_on_a_rendered_capture():

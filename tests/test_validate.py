@@ -83,11 +83,11 @@ def test_numpy_shader_matches_mitsuba_direct_light(painting, tmp_path):
     Mitsuba agree to mean CIEDE2000 <= 1; equation (1) as published (plain Lambert under the
     varnish) is the documented disagreement: about 10% too bright at roughness 0.3."""
     report, coat = _mean_de(painting, tmp_path, "--diffuse-model", "coat")
-    assert coat <= 1.0
+    assert coat <= 0.70, coat  # the README's 0.61, within 15 %
     reference_report, reference = _mean_de(painting, tmp_path, "--diffuse-model", "reference")
-    assert reference > coat
+    assert 1.53 <= reference <= 2.07, reference  # the README's 1.80, within 15 %
     ratio = reference_report["ground_truths"]["direct"]["luminance_ratio"]["median"]
-    assert 1.05 < ratio < 1.15
+    assert 1.10 < ratio < 1.13, ratio  # 11.5 % too bright
     for name in ("direct_de2000", "direct_flip", "direct_luminance_ratio", "full_de2000"):
         assert (tmp_path / "out" / f"{name}.exr").is_file()
         assert (tmp_path / "out" / f"{name}.png").is_file()
