@@ -98,3 +98,25 @@ def test_flames_read_as_flames(charts, name):
         assert shown.chroma[-1] > 5.0 and _warm(shown.hue_deg[-1:]).all(), (level, flame)
         red, green, blue = shown.srgb[-1].astype(int)
         assert red == 255 and red > green > blue
+
+
+README_BEESWAX = {  # level cd/m^2: (most chromatic neutral C*ab, mean C*ab of the 18 colours,
+    #                 blue/red luminance shown over photometric), the README's table
+    100: (5.6, 45.2, 1.96), 10: (14.3, 42.4, 1.25), 3: (13.7, 36.5, 1.24), 1: (11.6, 28.7, 1.39),
+    0.3: (9.3, 20.8, 1.72), 0.1: (7.5, 14.7, 2.12), 0.03: (5.6, 8.8, 2.55)}
+
+
+def test_the_readme_table_of_the_beeswax_candle_holds(charts):
+    """The README's beeswax figures within 15 % (the ratio's excess over 1 within 15 %)."""
+    import abacus
+    import colour
+
+    xyz, _, _ = chart_stimuli(abacus.get("candle/beeswax").spd, 1.0)
+    photometric = xyz[0, BLUE_PATCH, 1] / xyz[0, RED_PATCH, 1]
+    for level, (neutral, colourful, blue_red) in README_BEESWAX.items():
+        shown = charts["candle/beeswax", level]
+        assert shown.chroma[NEUTRALS].max() == pytest.approx(neutral, rel=0.15), level
+        assert shown.chroma[:18].mean() == pytest.approx(colourful, rel=0.15), level
+        luminance = colour.Lab_to_XYZ(shown.lab)[:, 1]
+        ratio = luminance[BLUE_PATCH] / luminance[RED_PATCH] / photometric
+        assert ratio - 1 == pytest.approx(blue_red - 1, rel=0.15), (level, ratio)
