@@ -67,12 +67,15 @@ def main():
     sensor = sensor_dict(translation.camera, 320, 213, args.spp, "box")
     results = {}
     for name in ("path", "no sun MIS", "interior"):
-        portals = () if name == "path" else translation.portals
-        scene_dict, integrator = assemble(translation.scene, portals)
+        if name == "path":  # Mitsuba's own, with the sky in the scene
+            scene_dict, integrator = {**translation.scene, "integrator": {"type": "path"}}, None
+        else:  # Mitsuba's roulette in every row, as the README's table was measured
+            scene_dict, integrator = assemble(translation.scene, translation.portals,
+                                              rr_threshold=None)
         if name == "no sun MIS":
             sky = next(k for k, v in translation.scene.items()
                        if isinstance(v, dict) and v.get("type") in ("sunsky", "envmap"))
-            integrator = interior_integrator(-1, 5, portals,
+            integrator = interior_integrator(-1, 5, translation.portals,
                                              daylight_from_emitter(translation.scene[sky]),
                                              sun_mis=False)
         scene_dict["sensor"] = sensor

@@ -17,7 +17,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -78,6 +77,14 @@ def _copy_tree(target: Path):
     shutil.copytree(ROOT, target, ignore=ignore)
 
 
+def _pytest(tree: Path, tests, *flags) -> subprocess.CompletedProcess:
+    """pytest on ``tests`` in ``tree``, the data required: a missing data folder fails the
+    unmutated run, and cannot pass for a caught mutant."""
+    return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+                           *flags, *tests], cwd=tree, capture_output=True, text=True,
+                          env={**os.environ, "LIGHTSIM_REQUIRE_DATA": "1"})
+
+
 def run_mutant(tree: Path, mutant) -> tuple[bool, float, str]:
     """(caught, seconds, last line of pytest) of one mutant applied to ``tree``."""
     name, relative, old, new, tests = mutant
@@ -89,10 +96,7 @@ def run_mutant(tree: Path, mutant) -> tuple[bool, float, str]:
     path.write_text(original.replace(old, new))
     try:
         t0 = time.perf_counter()
-        # with the data required, a missing data folder fails the baseline, not a mutant
-        result = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p",
-                                 "no:cacheprovider", *tests], cwd=tree, capture_output=True,
-                                text=True, env={**os.environ, "LIGHTSIM_REQUIRE_DATA": "1"})
+        result = _pytest(tree, tests, "-x")
         lines = [line for line in result.stdout.splitlines() if line.strip()]
         return result.returncode != 0, time.perf_counter() - t0, lines[-1] if lines else ""
     finally:
@@ -105,18 +109,15 @@ def main():
     args = parser.parse_args()
     chosen = [m for m in MUTANTS if not args.only or any(s in m[0] for s in args.only)]
     survivors = []
-    with tempfile.TemporaryDirectory(prefix=".mutants-", dir=ROOT.parent) as tmp:
-        tree = Path(tmp)
-        shutil.rmtree(tree)
-        _copy_tree(tree)
-        baseline = subprocess.run([sys.executable, "-c", "import lightsim; print(lightsim.__file__)"],
-                                  cwd=tree, capture_output=True, text=True).stdout.strip()
-        if not baseline.startswith(str(tree)):
-            raise SystemExit(f"the copy does not import first ({baseline}); cannot mutate it")
-        tests = sorted({t for mutant in chosen for t in mutant[4]})
-        clean = subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
-                                *tests], cwd=tree, capture_output=True, text=True,
-                               env={**os.environ, "LIGHTSIM_REQUIRE_DATA": "1"})
+    tree = ROOT.parent / f".mutants-{os.getpid()}"
+    _copy_tree(tree)
+    try:
+        imported = subprocess.run([sys.executable, "-c", "import lightsim, sys; "
+                                   "sys.stdout.write(lightsim.__file__)"],
+                                  cwd=tree, capture_output=True, text=True).stdout
+        if not imported.startswith(str(tree)):
+            raise SystemExit(f"the copy does not import first ({imported}); cannot mutate it")
+        clean = _pytest(tree, sorted({t for mutant in chosen for t in mutant[4]}))
         if clean.returncode != 0:
             raise SystemExit("the unmutated tests fail in the copy:\n" + clean.stdout[-2000:])
         print("mutant | caught | s | pytest")
@@ -126,6 +127,8 @@ def main():
                   flush=True)
             if not caught:
                 survivors.append(mutant[0])
+    finally:
+        shutil.rmtree(tree)
     print(f"{len(chosen) - len(survivors)} of {len(chosen)} mutants caught; survivors: "
           + (", ".join(survivors) or "none"))
 

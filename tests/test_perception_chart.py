@@ -100,8 +100,9 @@ def test_flames_read_as_flames(charts, name):
         assert red == 255 and red > green > blue
 
 
-README_BEESWAX = {  # level cd/m^2: (most chromatic neutral C*ab, mean C*ab of the 18 colours,
-    #                 blue/red luminance shown over photometric), the README's table
+README_BEESWAX = {
+    # level cd/m^2: (most chromatic neutral C*ab, mean C*ab of the 18 colours, blue/red
+    # luminance shown over photometric), the README's table
     100: (5.6, 45.2, 1.96), 10: (14.3, 42.4, 1.25), 3: (13.7, 36.5, 1.24), 1: (11.6, 28.7, 1.39),
     0.3: (9.3, 20.8, 1.72), 0.1: (7.5, 14.7, 2.12), 0.03: (5.6, 8.8, 2.55)}
 
