@@ -22,6 +22,9 @@ $(STAMP): pyproject.toml .ci/bootstrap-system
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test]"
+	npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@2.0.0-dev.3.10
+	@test -x $(VENV)/blender/bin/python || $(PYTHON) -m venv $(VENV)/blender
+	$(VENV)/blender/bin/python -m pip install --quiet bpy==4.2.23
 	@touch $(STAMP)
 
 demo: bootstrap

@@ -103,7 +103,17 @@ def _cmd_doctor(args) -> int:
 def _cmd_scene_build(args) -> int:
     from scenes.camerino import build_camerino
 
-    path = build_camerino(args.out, assets=dict(a.split("=", 1) for a in args.asset or []))
+    assets, notes = {}, []
+    with _input_errors():
+        for entry in args.asset or []:
+            name, equals, path = entry.partition("=")
+            if not equals or not name or not path:
+                raise ValueError(f"--asset {entry!r}: give PAINTING=PATH, e.g. "
+                                 "Alfonso=./assets/alfonso/painting.usda")
+            assets[name] = path
+        path = build_camerino(args.out, assets=assets, keep_size=args.keep_size, notes=notes)
+    for line in notes:
+        print(line)
     print(path)
     return 0
 
@@ -521,8 +531,10 @@ def build_parser() -> argparse.ArgumentParser:
     integrate.add_argument("--mask")
     integrate.add_argument("--K", help="3x3 intrinsics (text): perspective integration")
     integrate.add_argument("--method", default="dct", choices=["dct", "fft", "lsq", "bilateral"])
-    integrate.add_argument("--pixel-size", type=float, default=1.0,
-                           help="pixel pitch (e.g. mm) for orthographic depth")
+    integrate.add_argument("--pixel-size", type=float, metavar="MM",
+                           help="pixel pitch on the painting (mm) for orthographic depth in "
+                                "mm (default: the pitch the normal map declares; without "
+                                "one, depth is in pixels)")
     integrate.add_argument("--prior", metavar="DEPTH|plane",
                            help="coarse depth (.exr/.npy, output units) or 'plane': its "
                                 "low frequencies replace the normals'")
@@ -609,9 +621,13 @@ def build_parser() -> argparse.ArgumentParser:
     scene = commands.add_parser("scene", help="bundled scenes").add_subparsers(
         dest="scene_command", required=True)
     build = scene.add_parser("build", help="regenerate the camerino .usda")
-    build.add_argument("--out", default=None, help="target .usda (default: the bundled one)")
+    build.add_argument("--out", default=None,
+                       help="target .usda (default: the bundled one; required with --asset)")
     build.add_argument("--asset", action="append", metavar="PAINTING=PATH",
-                       help="reference a captured painting asset instead of a placeholder")
+                       help="reference a captured painting asset instead of a placeholder, "
+                            "centred and scaled to the painting's documented size")
+    build.add_argument("--keep-size", action="store_true",
+                       help="hang assets at their measured size instead of fitting them")
     build.set_defaults(func=_cmd_scene_build)
     check = scene.add_parser("check", help="UsdUtils.ComplianceChecker on a scene")
     check.add_argument("scene")

@@ -19,13 +19,19 @@ import numpy as np
 
 from lightsim.atomic import atomic_path
 
-__all__ = ["tonemap_reinhard2002", "srgb_encode", "write_display_png"]
+__all__ = ["tonemap_reinhard2002", "srgb_decode", "srgb_encode", "write_display_png"]
 
 
 def srgb_encode(linear: np.ndarray) -> np.ndarray:
     """IEC 61966-2-1 sRGB transfer function on [0, 1] values."""
     linear = np.clip(linear, 0.0, 1.0)
     return np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * linear ** (1 / 2.4) - 0.055)
+
+
+def srgb_decode(encoded: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`srgb_encode`: IEC 61966-2-1 encoded [0, 1] values to linear."""
+    encoded = np.asarray(encoded, dtype=np.float64)
+    return np.where(encoded <= 0.04045, encoded / 12.92, ((encoded + 0.055) / 1.055) ** 2.4)
 
 
 def tonemap_reinhard2002(rgb: np.ndarray, luminance: np.ndarray, key: float = 0.18,

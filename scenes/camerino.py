@@ -175,6 +175,56 @@ def _wall_frame(wall, along, height, width_half, depth_offset):
     raise ValueError(wall)
 
 
+FIT_TOLERANCE = 0.02
+"""An asset within 2 % of the documented canvas size is hung at its own size."""
+
+
+def asset_size_mm(path: Path) -> tuple[float, float]:
+    """(width, height) in mm of a painting asset: its ``lightsim:size_mm``, or the extent of
+    its meshes.
+
+    Raises
+    ------
+    ValueError
+        The file cannot be opened, or says nothing of its size.
+    """
+    from pxr import Usd, UsdGeom
+
+    if not Path(path).is_file():
+        raise ValueError(f"{path}: no such painting asset")
+    stage = Usd.Stage.Open(str(path))
+    if stage is None or not stage.GetDefaultPrim():
+        raise ValueError(f"{path}: not a USD painting asset (no default prim)")
+    root = stage.GetDefaultPrim()
+    size = root.GetAttribute("lightsim:size_mm").Get() if root.HasAttribute(
+        "lightsim:size_mm") else None
+    if size is not None:
+        return float(size[0]), float(size[1])
+    box = UsdGeom.BBoxCache(Usd.TimeCode.Default(), ["default"]).ComputeUntransformedBound(
+        root).ComputeAlignedRange()
+    if box.IsEmpty():
+        raise ValueError(f"{path}: the asset has no lightsim:size_mm and no geometry")
+    scale = UsdGeom.GetStageMetersPerUnit(stage) * 1000.0
+    return float(box.GetSize()[0] * scale), float(box.GetSize()[1] * scale)
+
+
+def asset_fit(name: str, size_mm, keep_size: bool = False) -> dict:
+    """How an asset of ``size_mm`` hangs in painting ``name``'s frame: centred on the canvas,
+    scaled uniformly to fit the documented canvas unless within ``FIT_TOLERANCE`` of it or
+    ``keep_size``; with the difference, said in words."""
+    cw, ch = PAINTINGS[name]["canvas_mm"]
+    aw, ah = size_mm
+    difference = (aw / cw - 1.0, ah / ch - 1.0)
+    close = max(abs(d) for d in difference) <= FIT_TOLERANCE
+    scale = 1.0 if close or keep_size else min(cw / aw, ch / ah)
+    note = (f"{name}: the asset is {aw:.0f} x {ah:.0f} mm, the documented canvas {cw:.0f} x "
+            f"{ch:.0f} mm ({100 * difference[0]:+.1f} % / {100 * difference[1]:+.1f} %)")
+    if not close:
+        note += (f"; hung at its measured size, centred" if keep_size else
+                 f"; scaled {scale:.4g}x to fit the frame (--keep-size hangs it as measured)")
+    return {"scale": scale, "size_mm": (aw, ah), "difference": difference, "note": note}
+
+
 def _painting(stage, root, name, spec, looks, frame_material, asset=None):
     from pxr import Kind, Sdf, Usd, UsdGeom
 
@@ -189,13 +239,19 @@ def _painting(stage, root, name, spec, looks, frame_material, asset=None):
     y0 = spec["centre_height_m"]
     if asset:
         # The asset is in millimetres with its lower-left corner at the origin, facing +z:
-        # scale it to metres and put that corner on the wall, 3 cm proud of it. The reference
-        # itself is authored on the layer once the stage is closed (see build_camerino).
+        # scale it to metres (and to the frame, see asset_fit), centre it on the canvas, 3 cm
+        # proud of the wall. The reference itself is authored on the layer once the stage is
+        # closed (see build_camerino).
         canvas = UsdGeom.Xform.Define(stage, f"{root}/{name}/Canvas")
+        aw, ah = (asset["scale"] * v / 1000.0 for v in asset["size_mm"])
         api = UsdGeom.XformCommonAPI(canvas)
-        api.SetTranslate(tuple(float(c) for c in at(-cw / 2, y0 - ch / 2, 0.03)))
+        api.SetTranslate(tuple(float(c) for c in at(-aw / 2, y0 - ah / 2, 0.03)))
         api.SetRotate((0.0, WALL_YAW_DEG[spec["wall"]], 0.0))
-        api.SetScale((0.001, 0.001, 0.001))
+        api.SetScale((0.001 * asset["scale"],) * 3)
+        prim.CreateAttribute("lightsim:asset_size_mm", Sdf.ValueTypeNames.Float2).Set(
+            tuple(float(v) for v in asset["size_mm"]))
+        prim.CreateAttribute("lightsim:asset_scale", Sdf.ValueTypeNames.Float).Set(
+            float(asset["scale"]))
     else:
         paint = _material(stage, f"{looks}/{name}Paint", texture=spec["texture"], roughness=0.35,
                           ior=IOR_BY_SUPPORT[spec["support"]])
@@ -359,27 +415,40 @@ LIGHTING = {
 """Lighting hypotheses: variant name -> (builder of the light prims, shutters variant)."""
 
 
-def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = None) -> Path:
+def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = None,
+                   keep_size: bool = False, notes: list | None = None) -> Path:
     """Write the camerino stage (and its textures beside it); returns the .usda path.
 
     Parameters
     ----------
     out : path-like, optional
-        Target ``.usda``; the bundled ``scenes/camerino.usda`` by default.
+        Target ``.usda``; the bundled ``scenes/camerino.usda`` by default, which a build with
+        ``assets`` never overwrites (it needs an ``out``).
     assets : dict, optional
         ``{painting name: asset path}`` to reference captured paintings instead of placeholders
-        (paths relative to the .usda).
+        (paths relative to the .usda), each centred on its canvas and scaled to the documented
+        size (:func:`asset_fit`) unless ``keep_size``.
+    notes : list, optional
+        Receives one line per asset: its size against the documented one, and what was done.
     """
     from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdLux
 
     from lightsim.atomic import atomic_path
     from scenes.textures import write_textures
 
-    out = Path(out) if out is not None else DEFAULT_SCENE
     assets = dict(assets or {})
+    if assets and out is None:
+        raise ValueError("--out is required with --asset: the bundled scene "
+                         f"{DEFAULT_SCENE} is not overwritten")
+    out = Path(out) if out is not None else DEFAULT_SCENE
     unknown = set(assets) - set(PAINTINGS)
     if unknown:
         raise ValueError(f"unknown painting(s) {sorted(unknown)}; known: {sorted(PAINTINGS)}")
+    fits = {}
+    for name, asset in assets.items():
+        fits[name] = asset_fit(name, asset_size_mm(out.parent / asset), keep_size)
+        if notes is not None:
+            notes.append(fits[name]["note"])
     write_textures(out.parent / "textures")
 
     layer = Sdf.Layer.CreateAnonymous(".usda")
@@ -482,7 +551,7 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
     paintings = "/Camerino/Paintings"
     UsdGeom.Xform.Define(stage, paintings)
     for name, spec in PAINTINGS.items():
-        _painting(stage, paintings, name, spec, looks, gilt, assets.get(name))
+        _painting(stage, paintings, name, spec, looks, gilt, fits.get(name))
 
     cameras = "/Camerino/Cameras"
     UsdGeom.Scope.Define(stage, cameras)

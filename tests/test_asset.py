@@ -39,9 +39,11 @@ def test_mesh_export_round_trips(tmp_path, suffix):
 
 
 def _maps(folder, size=(48, 60)):
-    """A canvas with a bumpy relief: albedo PNG, normal EXR from the relief, roughness, depth."""
-    import OpenEXR
+    """A canvas with a bumpy relief: albedo PNG (sRGB, as a foreign file), normal EXR from the
+    relief, roughness and depth (mm) through the map contract."""
     from PIL import Image
+
+    from capture_pipeline.maps import write_map
 
     h, w = size
     folder.mkdir(parents=True, exist_ok=True)
@@ -53,13 +55,9 @@ def _maps(folder, size=(48, 60)):
     n /= np.linalg.norm(n, axis=2, keepdims=True)
     albedo = np.stack([x / w, y / h, np.full_like(x, 0.3)], axis=2)
     Image.fromarray(np.round(albedo * 255).astype(np.uint8)).save(folder / "albedo.png")
-    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
-    OpenEXR.File(header, {c: np.ascontiguousarray(n[..., k].astype(np.float32))
-                          for k, c in enumerate(("nx", "ny", "nz"))}).write(
-        str(folder / "normal.exr"))
-    OpenEXR.File(header, {"Y": np.full((h, w), 0.35, np.float32)}).write(
-        str(folder / "roughness.exr"))
-    OpenEXR.File(header, {"Z": depth.astype(np.float32)}).write(str(folder / "depth.exr"))
+    write_map(folder, "normal", n)
+    write_map(folder, "roughness", np.full((h, w), 0.35))
+    write_map(folder, "depth", depth, units="mm")
     return (w - 1) * pitch, (h - 1) * pitch
 
 
@@ -296,3 +294,260 @@ def test_asset_with_panel_decimation_and_gigapixel_textures(tmp_path, monkeypatc
     merged = trimesh.util.concatenate(list(scene.geometry.values()))
     merged.merge_vertices(merge_tex=True, merge_norm=True)
     assert merged.is_watertight
+
+
+def _gltf_validator_report(path) -> dict:
+    """The Khronos glTF validator's report (the npm package ``make bootstrap`` installs)."""
+    import subprocess
+    from pathlib import Path
+
+    modules = Path(__file__).resolve().parents[1] / ".venv" / "node" / "node_modules"
+    assert (modules / "gltf-validator").is_dir(), "run `make bootstrap` (npm gltf-validator)"
+    script = ("const v = require('gltf-validator'); const fs = require('fs');"
+              "v.validateBytes(new Uint8Array(fs.readFileSync(process.argv[1])))"
+              ".then(r => console.log(JSON.stringify(r)))"
+              ".catch(e => { console.error(e); process.exit(1); });")
+    result = subprocess.run(["node", "-e", script, str(path)], capture_output=True, text=True,
+                            env={"NODE_PATH": str(modules), "PATH": "/usr/bin:/bin"},
+                            check=True)
+    return json.loads(result.stdout)
+
+
+def _glb_document(path):
+    """(JSON document, binary chunk) of a GLB, parsed by hand."""
+    data = path.read_bytes()
+    length = struct.unpack_from("<I", data, 12)[0]
+    document = json.loads(data[20:20 + length])
+    return document, data[20 + length + 8:]
+
+
+def _accessor(document, binary, index):
+    accessor = document["accessors"][index]
+    view = document["bufferViews"][accessor["bufferView"]]
+    width = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4}[accessor["type"]]
+    dtype = np.uint32 if accessor["componentType"] == 5125 else np.float32
+    values = np.frombuffer(binary, dtype, accessor["count"] * width, view["byteOffset"])
+    return values.reshape(accessor["count"], width) if width > 1 else values
+
+
+@pytest.mark.parametrize("panel", [False, True])
+def test_gltf_passes_the_khronos_validator_and_is_the_right_way_up(tmp_path, panel):
+    """Zero errors and warnings from the Khronos validator; NORMAL and TANGENT present; the
+    painting's top-left corner carries texture coordinate (0, 0), which glTF defines as the
+    image's first pixel (the file used to be upside down: v flipped twice)."""
+    import cv2
+
+    width, height = _maps(tmp_path / "maps", size=(40, 50))
+    out = tmp_path / "asset"
+    extra = ["--panel-mm", "20"] if panel else []
+    assert main(["capture", "asset", str(tmp_path / "maps"), "--support", "wood", "--size-mm",
+                 str(width), str(height), "--out", str(out), *extra]) == 0
+    report = _gltf_validator_report(out / "painting.glb")
+    assert report["issues"]["numErrors"] == 0, report["issues"]["messages"]
+    assert report["issues"]["numWarnings"] == 0, report["issues"]["messages"]
+    document, binary = _glb_document(out / "painting.glb")
+    primitive = document["meshes"][0]["primitives"][0]
+    assert {"POSITION", "NORMAL", "TANGENT", "TEXCOORD_0"} <= set(primitive["attributes"])
+    position = _accessor(document, binary, primitive["attributes"]["POSITION"])
+    uv = _accessor(document, binary, primitive["attributes"]["TEXCOORD_0"])
+    top_left = np.argmin(position[:, 0] - position[:, 1])
+    bottom_right = np.argmax(position[:, 0] - position[:, 1])
+    np.testing.assert_allclose(uv[top_left], [0, 0], atol=1e-6)
+    np.testing.assert_allclose(uv[bottom_right], [1, 1], atol=1e-6)
+    # and the embedded base colour's first pixel is the albedo's top-left (red 0, green 0)
+    image = document["images"][document["textures"][document["materials"][0][
+        "pbrMetallicRoughness"]["baseColorTexture"]["index"]]["source"]]
+    view = document["bufferViews"][image["bufferView"]]
+    png = cv2.imdecode(np.frombuffer(binary[view["byteOffset"]:view["byteOffset"]
+                                            + view["byteLength"]], np.uint8), cv2.IMREAD_COLOR)
+    assert png[0, 0, 2] < 10 and png[0, 0, 1] < 10 and png[-1, -1, 2] > 200
+
+
+def test_depth_in_pixels_is_converted_and_relative_depth_refused(tmp_path, capsys):
+    """Depth in pixels (an integration without a pitch) becomes mm through the pitch the
+    painting's size gives; a perspective integration's relative depth is refused; maps that
+    declare another pitch than --size-mm implies are refused with the difference."""
+    from capture_pipeline.maps import read_map, write_map
+
+    width, height = _maps(tmp_path / "maps", size=(48, 60))      # pitch 0.5 mm
+    depth, _ = read_map(tmp_path / "maps", "depth")
+    write_map(tmp_path / "maps", "depth", depth / 0.5, units="px")
+    args = ["capture", "asset", str(tmp_path / "maps"), "--support", "canvas", "--size-mm",
+            str(width), str(height)]
+    assert main(args + ["--out", str(tmp_path / "a")]) == 0
+    report = json.loads((tmp_path / "a" / "report.json").read_text())
+    assert report["relief_mm"] == pytest.approx(np.ptp(depth), rel=0.02)
+    assert report["depth"].startswith("pixels x 0.5 mm")
+    write_map(tmp_path / "maps", "depth", depth, units="relative")
+    assert main(args + ["--out", str(tmp_path / "b")]) == 2
+    assert "relative" in capsys.readouterr().err
+    write_map(tmp_path / "maps", "depth", depth, units="mm", pitch_mm=0.25)
+    assert main(args + ["--out", str(tmp_path / "c")]) == 2
+    assert "+100.0 %" in capsys.readouterr().err
+
+
+def test_relief_outliers_are_reported(tmp_path):
+    from capture_pipeline.maps import read_map, write_map
+
+    width, height = _maps(tmp_path / "maps", size=(48, 60))
+    depth, _ = read_map(tmp_path / "maps", "depth")
+    depth[10, 10] = 400.0
+    write_map(tmp_path / "maps", "depth", depth, units="mm")
+    assert main(["capture", "asset", str(tmp_path / "maps"), "--support", "canvas",
+                 "--size-mm", str(width), str(height), "--out", str(tmp_path / "a")]) == 0
+    report = json.loads((tmp_path / "a" / "report.json").read_text())
+    assert report["relief_outliers"] == 1
+    assert report["relief_p99_mm"] == pytest.approx(0.6, rel=0.1)
+
+
+def _front_render(tmp_path, asset, name):
+    """Y of the asset seen from the front (orthographic) under a distant light from the upper
+    left, rendered by lightsim (Mitsuba), 2 px per map pixel."""
+    from pxr import Sdf, UsdGeom, UsdLux
+
+    from lightsim.render import RenderSettings, render_channels
+    from tests import usd_builders as ub
+
+    path = tmp_path / f"{name}.usda"
+    stage = ub.new_stage(path, meters_per_unit=0.001)
+    holder = stage.DefinePrim("/World/Painting")
+    holder.GetReferences().AddReference(str(asset / "painting.usda"))
+    light = UsdLux.DistantLight.Define(stage, "/World/Sun")
+    light.CreateIntensityAttr(1000.0)
+    UsdGeom.XformCommonAPI(light).SetRotate((25.0, -35.0, 0.0))
+    extent = UsdGeom.Mesh(stage.GetPrimAtPath("/World/Painting/Canvas")).GetExtentAttr().Get()
+    (x0, y0, _), (x1, y1, _) = extent
+    camera = ub.camera(stage, "/World/Camera", ((x0 + x1) / 2, (y0 + y1) / 2, 100.0),
+                       aperture=(x1 - x0, y1 - y0), clipping=(1.0, 1000.0), orthographic=True)
+    camera.GetPrim().CreateAttribute("lightsim:dummy", Sdf.ValueTypeNames.Bool)
+    stage.Save()
+    channels, _ = render_channels(path, settings=RenderSettings(
+        spp=16, pass_spp=16, resolution=(94, 118), max_depth=2, rfilter="box"), vision=False)
+    return channels[..., 1]
+
+
+def test_normal_map_on_the_displaced_mesh_shades_as_on_the_flat_one(tmp_path):
+    """The tangent-space bake: rendered by Mitsuba from the front, the asset with its relief in
+    the mesh (and only the remaining detail in the normal map) shades like the flat asset
+    whose normal map holds the whole relief, within 1 % mean; the old map (the full normals on
+    the displaced mesh, the relief tilted twice) differs 100 times more. The albedo's
+    layout shows: red grows to the right, green downwards (row order of the map)."""
+    from capture_pipeline.maps import read_map, write_map
+
+    width, height = _maps(tmp_path / "maps", size=(48, 60))
+    depth, _ = read_map(tmp_path / "maps", "depth")
+    write_map(tmp_path / "maps", "depth", 4 * depth, units="mm")          # 2.4 mm relief
+    depth_mm, _ = read_map(tmp_path / "maps", "depth")
+    y, x = np.mgrid[0:60, 0:48].astype(float)
+    dzdx = np.gradient(depth_mm, axis=1) / 0.5
+    dzdy = -np.gradient(depth_mm, axis=0) / 0.5
+    n = np.stack([-dzdx, -dzdy, np.ones_like(dzdx)], axis=2)
+    write_map(tmp_path / "maps", "normal", n / np.linalg.norm(n, axis=2, keepdims=True))
+    args = ["capture", "asset", "--support", "canvas", "--ior", "1.0", "--size-mm", str(width),
+            str(height)]
+    assert main([*args[:2], str(tmp_path / "maps"), *args[2:], "--out",
+                 str(tmp_path / "relief")]) == 0
+    (tmp_path / "flat_maps").mkdir()
+    for name in ("albedo.png", "normal.exr", "roughness.exr"):
+        (tmp_path / "flat_maps" / name).write_bytes((tmp_path / "maps" / name).read_bytes())
+    assert main([*args[:2], str(tmp_path / "flat_maps"), *args[2:], "--out",
+                 str(tmp_path / "flat")]) == 0
+    relief = _front_render(tmp_path, tmp_path / "relief", "relief")
+    flat = _front_render(tmp_path, tmp_path / "flat", "flat")
+    # the old asset: the flat asset's map (the full normals) on the displaced mesh
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "painting.usda").write_text((tmp_path / "relief" / "painting.usda").read_text())
+    (old / "textures").symlink_to(tmp_path / "flat" / "textures")
+    twice = _front_render(tmp_path, old, "old")
+    inner = (slice(4, -4), slice(4, -4))       # away from the silhouette's edge pixels
+    error = np.abs(relief - flat)[inner].mean() / flat[inner].mean()
+    error_twice = np.abs(twice - flat)[inner].mean() / flat[inner].mean()
+    # measured 0.34 % and 33 % (2.4 mm relief, slopes to 37 deg)
+    assert error < 0.01 and error_twice > 20 * error, (error, error_twice)
+    columns, rows = flat[inner].mean(axis=0), flat[inner].mean(axis=1)
+    assert np.corrcoef(np.arange(len(columns)), columns)[0, 1] > 0.9   # more red to the right
+    assert np.corrcoef(np.arange(len(rows)), rows)[0, 1] > 0.9         # more green lower down
+
+
+def test_scene_build_fits_a_small_asset_to_its_frame_and_keeps_the_title(tmp_path, capsys):
+    """A 215 x 275 mm asset hung as Alfonso (984 x 1270 mm) is scaled to fit the frame and
+    centred, saying by how much it differed; with --keep-size it keeps its size, centred; the
+    painting keeps its title for the render's painting probe; --out is required with --asset
+    and a malformed --asset is a clear error."""
+    from pxr import Usd, UsdGeom
+
+    from lightsim.usd.translate import painting_of
+    from scenes.camerino import PAINTINGS
+
+    width, height = PAINTINGS["Alfonso"]["canvas_mm"]
+    _maps(tmp_path / "maps", size=(56, 44))
+    asset = tmp_path / "scene" / "assets" / "small"
+    assert main(["capture", "asset", str(tmp_path / "maps"), "--support", "canvas", "--size-mm",
+                 "215", str(215 * 55 / 43), "--out", str(asset)]) == 0
+    capsys.readouterr()
+
+    def canvas_box(scene):
+        stage = Usd.Stage.Open(str(scene))
+        canvas = stage.GetPrimAtPath("/Camerino/Paintings/Alfonso/Canvas")
+        frame = stage.GetPrimAtPath("/Camerino/Paintings/Alfonso/Frame")
+        cache = UsdGeom.BBoxCache(Usd.TimeCode.Default(), ["default"])
+        return (stage, cache.ComputeWorldBound(canvas).ComputeAlignedRange(),
+                cache.ComputeWorldBound(frame).ComputeAlignedRange())
+
+    scene = tmp_path / "scene" / "fitted.usda"
+    assert main(["scene", "build", "--out", str(scene), "--asset",
+                 "Alfonso=./assets/small/painting.usda"]) == 0
+    said = capsys.readouterr().out
+    assert "the asset is 215 x 275 mm" in said and "(-78.2 % / -78.3 %)" in said
+    assert "scaled 4.577x" in said
+    stage, box, frame = canvas_box(scene)
+    size = box.GetSize()
+    assert size[0] == pytest.approx(width / 1000.0, rel=1e-3)      # the width limits the fit
+    assert size[1] == pytest.approx(width / 1000.0 * 275 / 215, rel=1e-3)
+    assert box.GetMidpoint()[0] == pytest.approx(frame.GetMidpoint()[0], abs=1e-3)
+    assert box.GetMidpoint()[1] == pytest.approx(frame.GetMidpoint()[1], abs=1e-3)
+    mesh = stage.GetPrimAtPath("/Camerino/Paintings/Alfonso/Canvas/Canvas")
+    assert painting_of(mesh) == "/Camerino/Paintings/Alfonso"
+
+    kept = tmp_path / "scene" / "kept.usda"
+    assert main(["scene", "build", "--out", str(kept), "--keep-size", "--asset",
+                 "Alfonso=./assets/small/painting.usda"]) == 0
+    _, box, frame = canvas_box(kept)
+    assert box.GetSize()[0] == pytest.approx(0.215, rel=1e-3)
+    assert box.GetMidpoint()[1] == pytest.approx(frame.GetMidpoint()[1], abs=1e-3)
+
+    assert main(["scene", "build", "--asset", "Alfonso=./assets/small/painting.usda"]) == 2
+    assert "--out is required" in capsys.readouterr().err
+    assert main(["scene", "build", "--out", str(kept), "--asset", "Alfonso"]) == 2
+    assert "PAINTING=PATH" in capsys.readouterr().err
+    assert main(["scene", "build", "--out", str(kept), "--asset", "Alfonso=./none.usda"]) == 2
+    assert "none.usda: no such painting asset" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("kind", ["painting.glb", "painting.usda"])
+def test_blender_shows_the_asset_the_right_way_up(tmp_path, kind):
+    """Blender (the bpy wheel in its own venv, which ``make bootstrap`` installs) imports the
+    glTF and the USD asset; rendered from the front with the base colour unlit, each matches the
+    albedo texture to 1/255 mean (measured 0.39 and 0.40), against 38/255 upside down."""
+    import subprocess
+    from pathlib import Path
+
+    from PIL import Image
+
+    python = Path(__file__).resolve().parents[1] / ".venv" / "blender" / "bin" / "python"
+    assert python.is_file(), "run `make bootstrap` (Blender's bpy wheel in .venv/blender)"
+    width, height = _maps(tmp_path / "maps", size=(60, 80))
+    out = tmp_path / "asset"
+    assert main(["capture", "asset", str(tmp_path / "maps"), "--support", "wood", "--size-mm",
+                 str(width), str(height), "--out", str(out)]) == 0
+    subprocess.run([str(python), str(Path(__file__).with_name("blender_front.py")),
+                    str(out / kind), str(tmp_path / "front.png"), "160"], check=True,
+                   capture_output=True, timeout=300)
+    albedo = np.asarray(Image.open(out / "textures" / "albedo.png").convert("RGB"), float)
+    front = Image.open(tmp_path / "front.png").convert("RGB")
+    assert front.size[0] / front.size[1] == pytest.approx(width / height, rel=0.03)
+    front = np.asarray(front.resize(albedo.shape[1::-1], Image.BILINEAR), float)
+    inner = (slice(3, -3), slice(3, -3))                 # the silhouette's edge pixels aside
+    assert np.abs(front - albedo)[inner].mean() < 1.0
+    assert np.abs(front[::-1] - albedo)[inner].mean() > 20.0

@@ -1,24 +1,27 @@
 """The painting asset scenes reference: USD (component, UsdPreviewSurface) and glTF 2.0.
 
-Input: a folder of maps from the photometric-stereo and integration stages, named
-``albedo.{exr,png}`` (linear RGB / sRGB), ``normal.{exr,png}`` (unit normals, camera frame: x
-right, y up, z towards the viewer), ``roughness.{exr,png}`` (perceptual roughness) and, optional,
-``depth.exr`` (relief in mm towards the viewer) and ``mask.png``. Output in ``out``:
+Input: a folder of maps of the map contract (:mod:`capture_pipeline.maps`): ``albedo``
+(linear RGB; a foreign PNG is read as sRGB), ``normal`` (camera frame), ``roughness`` (GGX
+alpha) and, optional, ``depth`` (in mm, or in pixels, converted with the pitch the painting's
+size gives; relative depth is refused) and ``mask``. Output in ``out``:
 
-* ``painting.usda``: ``/Painting`` (kind component, ``lightsim:support``), metersPerUnit 0.001
-  (millimetres), a grid mesh with ``primvars:st``, a UsdPreviewSurface bound to the albedo
-  (sRGB), normal (raw, scale 2 / bias -1) and roughness (raw) textures, ``ior`` 1.55 on wood and
-  1.45 on canvas unless given, extent, and a thumbnail recorded in ``assetInfo``;
-* ``painting.glb``: glTF 2.0 with base colour, normal and metallic-roughness textures and the
-  ``KHR_materials_ior`` extension;
+* ``painting.usda``: ``/Painting`` (kind component, ``lightsim:support``, ``lightsim:size_mm``),
+  metersPerUnit 0.001 (millimetres), a grid mesh with vertex ``normals`` and ``primvars:st``, a
+  UsdPreviewSurface bound to the albedo (sRGB), normal (raw, scale 2 / bias -1) and roughness
+  (raw) textures, ``ior`` 1.55 on wood and 1.45 on canvas unless given, extent, and a
+  thumbnail recorded in ``assetInfo``;
+* ``painting.glb``: glTF 2.0 (:mod:`.gltf`) with the same mesh, ``NORMAL`` and ``TANGENT``,
+  base colour, normal and metallic-roughness textures and ``KHR_materials_ior``;
 * ``textures/``: the maps as PNG and their mip pyramids (``*_mip1.png``... halving down to
   256 px) so a renderer can pick the level a viewing distance needs; maps longer than a GPU
   texture (16384 px) are referenced at the largest level that fits and kept at full resolution
   as tiled pyramidal TIFF (``*.tif``), which can also be asked for at any size (see
   ``pyramid``).
 
-In the maps' tangent space (s along the painting's width, t up its height), the normal map's
-components are the camera-frame normal's: the same PNG serves USD, Mitsuba and glTF (+Y up).
+The normal texture is tangent-space, baked against the exported mesh (:mod:`.tangent_space`):
+it holds only the relief the mesh does not, so the relief is not tilted twice. The same PNG
+serves USD, Mitsuba and glTF (+Y up, tangent +x, bitangent up the painting). The roughness
+texture is perceptual roughness, sqrt(alpha), as both UsdPreviewSurface and glTF define it.
 
 References
 ----------
@@ -29,13 +32,15 @@ Pixar (2023). UsdPreviewSurface Specification.
 from __future__ import annotations
 
 import json
-import struct
+import logging
 from pathlib import Path
 
 import numpy as np
 
 from capture_pipeline.asset import pyramid
 from capture_pipeline.imageio import write_png
+
+LOGGER = logging.getLogger(__name__)
 
 __all__ = ["IOR_BY_SUPPORT", "PANEL_COLOUR", "PANEL_ROUGHNESS", "read_maps",
            "write_painting_asset"]
@@ -53,74 +58,65 @@ class AssetInputError(ValueError):
     """Bad maps: the message names the file."""
 
 
-def _read_image(path: Path, channels: int) -> np.ndarray:
-    if path.suffix.lower() == ".exr":
-        import OpenEXR
-
-        with OpenEXR.File(str(path), separate_channels=True) as exr:
-            data = {k: np.array(v.pixels, dtype=np.float64) for k, v in exr.channels().items()}
-        for names in (("R", "G", "B"), ("nx", "ny", "nz"), ("X", "Y", "Z"), ("Y",), ("Z",),
-                      ("R",)):
-            if all(n in data for n in names) and len(names) >= min(channels, 3):
-                stack = np.stack([data[n] for n in names], axis=2)
-                return stack[..., :channels] if channels > 1 else stack[..., :1]
-        raise AssetInputError(f"{path}: no usable channels in {sorted(data)}")
-    import cv2
-
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if image is None:
-        raise AssetInputError(f"{path}: not a readable image")
-    scale = 65535.0 if image.dtype == np.uint16 else 255.0
-    image = image.astype(np.float64) / scale
-    if image.ndim == 2:
-        image = image[..., None]
-    else:
-        image = image[..., 2::-1] if image.shape[2] >= 3 else image
-    return image[..., :channels]
-
-
-def _find(folder: Path, stem: str, required: bool = True) -> Path | None:
-    for suffix in (".exr", ".png", ".tif", ".tiff"):
-        path = folder / f"{stem}{suffix}"
-        if path.is_file():
-            return path
-    if required:
-        raise AssetInputError(f"{folder}: no {stem}.exr or {stem}.png")
-    return None
-
-
 def read_maps(folder) -> dict:
-    """Albedo (linear RGB), normals, roughness, depth (mm) and mask as arrays of one size."""
+    """The painting's maps from a folder, through :mod:`capture_pipeline.maps`: albedo (linear
+    RGB), normals (camera frame), roughness (GGX alpha), and, when present, depth with its
+    units and the mask, all of one size."""
+    from capture_pipeline.maps import MapError, find_map, read_map
+
     folder = Path(folder)
     if not folder.is_dir():
         raise AssetInputError(f"{folder}: not a folder of maps")
-    albedo_path = _find(folder, "albedo")
-    albedo = _read_image(albedo_path, 3)
-    if albedo_path.suffix.lower() != ".exr":  # display-encoded PNG/TIFF: decode sRGB
-        albedo = np.where(albedo <= 0.04045, albedo / 12.92, ((albedo + 0.055) / 1.055) ** 2.4)
-    normal_path = _find(folder, "normal")
-    normals = _read_image(normal_path, 3)
-    if normal_path.suffix.lower() != ".exr":
-        normals = normals * 2.0 - 1.0
-    roughness = _read_image(_find(folder, "roughness"), 1)[..., 0]
-    maps = {"albedo": albedo, "normal": normals, "roughness": roughness}
-    depth_path = _find(folder, "depth", required=False)
-    if depth_path is not None:
-        maps["depth"] = _read_image(depth_path, 1)[..., 0]
-    mask_path = _find(folder, "mask", required=False)
-    if mask_path is not None:
-        maps["mask"] = _read_image(mask_path, 1)[..., 0] > 0.5
-    shape = albedo.shape[:2]
-    for name, value in maps.items():
-        if value.shape[:2] != shape:
-            raise AssetInputError(f"{folder}: {name} is {value.shape[1]}x{value.shape[0]}, "
-                                  f"albedo {shape[1]}x{shape[0]}; the maps must match")
+    try:
+        albedo, meta = read_map(folder, "albedo")
+        shape = albedo.shape[:2]
+        maps = {"albedo": albedo, "pitch_mm": meta.get("pixel_pitch_mm"), "assumed": []}
+        for name in ("normal", "roughness", "depth", "mask"):
+            if name in ("depth", "mask") and find_map(folder, name) is None:
+                continue
+            maps[name], meta = read_map(folder, name, shape=shape, against="the albedo",
+                                        pitch_mm=maps["pitch_mm"])
+            if maps["pitch_mm"] is None:
+                maps["pitch_mm"] = meta.get("pixel_pitch_mm")
+            if meta.get("assumed"):
+                maps["assumed"].append(f"{name}: {meta['units']}")
+            if name == "depth":
+                maps["depth_units"], maps["depth_file"] = meta["units"], find_map(folder, name)
+    except MapError as error:
+        raise AssetInputError(str(error)) from None
+    normals = maps["normal"]
     bad = ~np.isfinite(normals).all(axis=2)
-    maps["normal"] = np.where(bad[..., None], [0.0, 0.0, 1.0], normals)
-    length = np.linalg.norm(maps["normal"], axis=2, keepdims=True)
-    maps["normal"] = maps["normal"] / np.where(length > 0, length, 1.0)
+    normals = np.where(bad[..., None], [0.0, 0.0, 1.0], normals)
+    length = np.linalg.norm(normals, axis=2, keepdims=True)
+    maps["normal"] = normals / np.where(length > 0, length, 1.0)
     maps["non_finite_normals"] = int(bad.sum())
     return maps
+
+
+def _depth_mm(maps: dict, pitch: float) -> tuple[np.ndarray, str]:
+    """The relief in mm and how it was obtained; refuses depth that is not metric."""
+    shape = maps["albedo"].shape[:2]
+    if "depth" not in maps:
+        return np.zeros(shape), "flat (no depth map)"
+    units, depth = maps["depth_units"], maps["depth"]
+    if units == "mm":
+        return depth, "mm, as written"
+    if units == "px":
+        return depth * pitch, f"pixels x {pitch:.6g} mm (the painting's size over the maps')"
+    raise AssetInputError(f"{maps['depth_file']}: depth in {units!r} units (a perspective "
+                          "integration without a metric prior); integrate with --prior, or "
+                          "orthographically")
+
+
+def _relief(depth: np.ndarray, mask) -> dict:
+    """Relief figures, robust to outliers: the 0.1 ... 99.9 % range, and the pixels beyond it
+    by more than that range (a spike from a bad normal)."""
+    inside = depth[mask] if mask is not None else depth.ravel()
+    inside = inside[np.isfinite(inside)]
+    low, high = np.percentile(inside, [0.1, 99.9])
+    spread = max(high - low, 1e-9)
+    outliers = int(np.count_nonzero((inside < low - spread) | (inside > high + spread)))
+    return {"relief_p99_mm": float(high - low), "relief_outliers": outliers}
 
 
 def _srgb8(linear: np.ndarray) -> np.ndarray:
@@ -129,7 +125,7 @@ def _srgb8(linear: np.ndarray) -> np.ndarray:
     return np.round(srgb_encode(np.clip(linear, 0, 1)) * 255).astype(np.uint8)
 
 
-def _usd_mesh(stage, path: str, mesh, with_st: bool):
+def _usd_mesh(stage, path: str, mesh, with_st: bool, normals=None):
     from pxr import Sdf, UsdGeom, Vt
 
     prim = UsdGeom.Mesh.Define(stage, path)
@@ -143,10 +139,14 @@ def _usd_mesh(stage, path: str, mesh, with_st: bool):
         UsdGeom.PrimvarsAPI(prim).CreatePrimvar(
             "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.vertex
         ).Set(Vt.Vec2fArray.FromNumpy(mesh.st.astype(np.float32)))
+    if normals is not None:
+        prim.CreateNormalsAttr(Vt.Vec3fArray.FromNumpy(normals.astype(np.float32)))
+        prim.SetNormalsInterpolation(UsdGeom.Tokens.vertex)
     return prim
 
 
-def _usd(out: Path, mesh, size_mm, support: str, ior: float, thumbnail: str, panel=None):
+def _usd(out: Path, mesh, normals, size_mm, support: str, ior: float, thumbnail: str,
+         panel=None):
     from pxr import Kind, Sdf, Usd, UsdGeom, UsdShade
 
     from lightsim.atomic import atomic_path
@@ -164,7 +164,7 @@ def _usd(out: Path, mesh, size_mm, support: str, ior: float, thumbnail: str, pan
     root.GetPrim().CreateAttribute("lightsim:support", Sdf.ValueTypeNames.Token).Set(support)
     root.GetPrim().CreateAttribute("lightsim:size_mm", Sdf.ValueTypeNames.Float2).Set(
         tuple(float(v) for v in size_mm))
-    canvas = _usd_mesh(stage, "/Painting/Canvas", mesh, with_st=True)
+    canvas = _usd_mesh(stage, "/Painting/Canvas", mesh, with_st=True, normals=normals)
     material = UsdShade.Material.Define(stage, "/Painting/Looks/Paint")
     surface = UsdShade.Shader.Define(stage, "/Painting/Looks/Paint/PreviewSurface")
     surface.CreateIdAttr("UsdPreviewSurface")
@@ -206,46 +206,19 @@ def _usd(out: Path, mesh, size_mm, support: str, ior: float, thumbnail: str, pan
         tmp.write_text(layer.ExportToString(), encoding="utf-8")
 
 
-def _glb(out: Path, mesh, textures: dict, ior: float, panel=None):
-    """glTF binary through trimesh, then KHR_materials_ior added to the paint's material."""
-    import trimesh
-    from PIL import Image
-
+def _glb(out: Path, mesh, normals, textures: dict, ior: float, panel=None):
+    from capture_pipeline.asset.gltf import glb_bytes
+    from capture_pipeline.asset.tangent_space import vertex_tangents
     from lightsim.atomic import atomic_path
 
-    material = trimesh.visual.material.PBRMaterial(
-        baseColorTexture=Image.fromarray(textures["albedo"]),
-        normalTexture=Image.fromarray((textures["normal"] // 257).astype(np.uint8)),
-        metallicRoughnessTexture=Image.fromarray(textures["metal_rough"]),
-        metallicFactor=0.0, roughnessFactor=1.0, name="paint")
-    uv = np.stack([mesh.st[:, 0], 1.0 - mesh.st[:, 1]], axis=1)  # glTF: v down
-    scene = trimesh.Scene()
-    scene.add_geometry(trimesh.Trimesh(
-        mesh.vertices / 1000.0, mesh.faces, process=False,
-        visual=trimesh.visual.TextureVisuals(uv=uv, material=material)), geom_name="Canvas")
-    if panel is not None:
-        wood = trimesh.visual.material.PBRMaterial(
-            baseColorFactor=[*(float(c) for c in PANEL_COLOUR), 1.0], metallicFactor=0.0,
-            roughnessFactor=PANEL_ROUGHNESS, name="wood")
-        scene.add_geometry(trimesh.Trimesh(
-            panel.vertices / 1000.0, panel.faces, process=False,
-            visual=trimesh.visual.TextureVisuals(material=wood)), geom_name="Panel")
-    data = scene.export(file_type="glb")
-    length = struct.unpack_from("<I", data, 12)[0]
-    document = json.loads(data[20:20 + length])
-    for entry in document.get("materials", []):
-        if entry.get("name") == "paint":
-            entry.setdefault("extensions", {})["KHR_materials_ior"] = {"ior": float(ior)}
-    document["extensionsUsed"] = sorted(set(document.get("extensionsUsed", []))
-                                        | {"KHR_materials_ior"})
-    encoded = json.dumps(document, separators=(",", ":")).encode()
-    encoded += b" " * (-len(encoded) % 4)
-    rest = data[20 + length:]
-    total = 12 + 8 + len(encoded) + len(rest)
-    glb = (struct.pack("<4sII", b"glTF", 2, total) + struct.pack("<I4s", len(encoded), b"JSON")
-           + encoded + rest)
+    data = glb_bytes(mesh.vertices, mesh.faces, mesh.st, normals, vertex_tangents(normals),
+                     {"albedo": textures["albedo"],
+                      "normal": (textures["normal"] // 257).astype(np.uint8),
+                      "metal_rough": textures["metal_rough"]}, ior,
+                     None if panel is None else (panel.vertices, panel.faces),
+                     PANEL_COLOUR, PANEL_ROUGHNESS)
     with atomic_path(out / "painting.glb") as tmp:
-        tmp.write_bytes(glb)
+        tmp.write_bytes(data)
 
 
 def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | None = None,
@@ -258,6 +231,7 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
     separate ``/Painting/Panel`` mesh with a wood material); ``tiff`` writes the tiled
     pyramidal TIFFs even for maps that fit a GPU texture.
     """
+    from capture_pipeline.asset.tangent_space import bake_tangent_space, vertex_normals
     from capture_pipeline.mesh import decimate_Garland1997, grid_mesh, solid_panel
     from lightsim.atomic import write_text_atomic
 
@@ -275,17 +249,32 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
     if abs(pitch * (h - 1) - height_mm) > 0.02 * height_mm:
         raise AssetInputError(f"{maps_dir}: the maps' aspect {w}x{h} does not match "
                               f"{width_mm} x {height_mm} mm")
+    if maps["pitch_mm"] is not None and abs(maps["pitch_mm"] / pitch - 1) > 0.02:
+        declared = maps["pitch_mm"]
+        raise AssetInputError(
+            f"{maps_dir}: the maps declare {declared:g} mm per pixel, a painting of "
+            f"{declared * (w - 1):.1f} x {declared * (h - 1):.1f} mm; --size-mm says "
+            f"{width_mm:g} x {height_mm:g} mm ({100 * (pitch / declared - 1):+.1f} %)")
     ior = IOR_BY_SUPPORT[support] if ior is None else float(ior)
-    depth = maps.get("depth", np.zeros((h, w)))
+    depth, depth_source = _depth_mm(maps, pitch)
+    relief = _relief(depth, maps.get("mask"))
+    if relief["relief_outliers"]:
+        LOGGER.warning("%s: %d pixels of the depth lie far outside its 0.1-99.9 %% range "
+                       "(%.3g mm): spikes from bad normals? They are kept in the mesh",
+                       maps_dir, relief["relief_outliers"], relief["relief_p99_mm"])
     mesh = grid_mesh(np.nan_to_num(depth - np.nanmedian(depth)), maps.get("mask"), pitch, step)
     grid_triangles = len(mesh.faces)
     if decimate is not None:
         mesh = decimate_Garland1997(mesh, decimate)
     panel = solid_panel(mesh, panel_mm).parts()[1] if panel_mm is not None else None
+    normals = vertex_normals(mesh.vertices, mesh.faces)
+    baked = bake_tangent_space(maps["normal"], mesh.vertices, mesh.faces, pitch)
     full = {
         "albedo": _srgb8(maps["albedo"]),
-        "normal": np.round((maps["normal"] + 1.0) / 2.0 * 65535).astype(np.uint16),
-        "roughness": np.round(np.clip(maps["roughness"], 0, 1) * 65535).astype(np.uint16),
+        "normal": np.round((baked + 1.0) / 2.0 * 65535).astype(np.uint16),
+        # the maps hold GGX alpha; UsdPreviewSurface and glTF take roughness = sqrt(alpha)
+        "roughness": np.round(np.sqrt(np.clip(maps["roughness"], 0, 1)) * 65535
+                              ).astype(np.uint16),
     }
     folder = out / "textures"
     folder.mkdir(parents=True, exist_ok=True)
@@ -305,8 +294,8 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
     thumbnail = cv2.resize(textures["albedo"], (max(1, int(w * scale)), max(1, int(h * scale))),
                            interpolation=cv2.INTER_AREA)
     write_png(out / "thumbnail.png", thumbnail)
-    _usd(out, mesh, (width_mm, height_mm), support, ior, "./thumbnail.png", panel)
-    _glb(out, mesh, textures, ior, panel)
+    _usd(out, mesh, normals, (width_mm, height_mm), support, ior, "./thumbnail.png", panel)
+    _glb(out, mesh, normals, textures, ior, panel)
     report = {"maps": str(maps_dir), "support": support, "ior": ior,
               "size_mm": [width_mm, height_mm], "pixel_pitch_mm": pitch,
               "vertices": int(len(mesh.vertices)), "triangles": int(len(mesh.faces)),
@@ -314,6 +303,9 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
               "panel_triangles": 0 if panel is None else int(len(panel.faces)),
               "non_finite_normals": maps["non_finite_normals"], "pyramids": pyramids,
               "texture_size": list(textures["albedo"].shape[1::-1]), "pyramidal_tiffs": tiffs,
-              "relief_mm": float(np.ptp(mesh.vertices[:, 2]))}
+              "relief_mm": float(np.ptp(mesh.vertices[:, 2])), **relief,
+              "depth": depth_source, "assumed_units": maps["assumed"],
+              "normal_map": "tangent space, baked against the exported mesh's vertex normals",
+              "roughness_map": "perceptual roughness = sqrt(GGX alpha of the roughness map)"}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from lightsim.display import srgb_encode
+
 __all__ = ["ChartNotFound", "detect_chart", "preview"]
 
 
@@ -27,7 +29,7 @@ def preview(linear: np.ndarray) -> np.ndarray:
     """(H, W, 3) uint8 BGR sRGB preview of a linear RGB image, white at its 99th percentile."""
     scale = float(np.percentile(linear, 99)) or 1.0
     v = np.clip(linear / scale, 0.0, 1.0)
-    encoded = np.where(v <= 0.0031308, 12.92 * v, 1.055 * v ** (1 / 2.4) - 0.055)
+    encoded = srgb_encode(v)
     return np.ascontiguousarray((encoded[..., ::-1] * 255 + 0.5).astype(np.uint8))
 
 

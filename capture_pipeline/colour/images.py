@@ -38,7 +38,9 @@ ENCODED_SUFFIXES = {".tif", ".tiff", ".png"}
 
 
 def _srgb_decode(v):
-    return np.where(v <= 0.04045, v / 12.92, ((v + 0.055) / 1.055) ** 2.4)
+    from lightsim.display import srgb_decode
+
+    return srgb_decode(v)
 
 
 def _romm_decode(v):

@@ -18,28 +18,11 @@ class InputError(ValueError):
 
 
 def read_normals(path) -> np.ndarray:
-    """(H, W, 3) float64 unit normals from ``normal.exr`` (channels nx, ny, nz or R, G, B) or a
-    16-bit PNG (n = v / 65535 * 2 - 1, RGB)."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such file")
-    if path.suffix.lower() == ".exr":
-        import OpenEXR
+    """(H, W, 3) float64 unit normals from a normal map (:mod:`capture_pipeline.maps`: the
+    EXR's nx, ny, nz, or a foreign file's R, G, B; or a 16-bit PNG, n = v / 65535 * 2 - 1)."""
+    from capture_pipeline.maps import read_map
 
-        with OpenEXR.File(str(path), separate_channels=True) as exr:
-            channels = {k: np.array(v.pixels) for k, v in exr.channels().items()}
-        for names in (("nx", "ny", "nz"), ("R", "G", "B"), ("X", "Y", "Z")):
-            if all(n in channels for n in names):
-                return np.stack([channels[n] for n in names], axis=2).astype(np.float64)
-        raise InputError(f"{path}: needs channels nx, ny, nz (or R, G, B); has {sorted(channels)}")
-    import cv2
-
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if image is None or image.ndim != 3 or image.shape[2] < 3:
-        raise InputError(f"{path}: not a readable 3-channel image")
-    if image.dtype != np.uint16:
-        raise InputError(f"{path}: a normal PNG must be 16-bit (found {image.dtype})")
-    return image[..., 2::-1].astype(np.float64) / 65535.0 * 2.0 - 1.0
+    return read_map(path, "normal")[0]
 
 
 def read_intrinsics(path, shape) -> np.ndarray:
@@ -56,40 +39,56 @@ def read_intrinsics(path, shape) -> np.ndarray:
     return K
 
 
-def read_depth(path, shape) -> np.ndarray:
-    """(H, W) float64 depth prior from an EXR (channel Z, Y or R) or a ``.npy``; NaN = unknown."""
+def read_depth(path, shape) -> tuple[np.ndarray, str | None]:
+    """((H, W) float64 depth prior, its declared units or None) from a depth map EXR
+    (:mod:`capture_pipeline.maps`), a foreign EXR (channel Z, Y or R) or a ``.npy``; NaN =
+    unknown."""
+    from capture_pipeline.maps import MapError, read_map
+
     path = Path(path)
     if not path.is_file():
         raise InputError(f"{path}: no such file (the depth prior)")
     if path.suffix.lower() == ".npy":
         depth = np.load(path).astype(np.float64)
+        units = None
     elif path.suffix.lower() == ".exr":
         import OpenEXR
 
-        with OpenEXR.File(str(path), separate_channels=True) as exr:
-            channels = {k: np.array(v.pixels) for k, v in exr.channels().items()}
-        name = next((n for n in ("Z", "Y", "R") if n in channels), None)
-        if name is None:
-            raise InputError(f"{path}: a depth prior needs a Z (or Y, R) channel; has "
-                             f"{sorted(channels)}")
-        depth = channels[name].astype(np.float64)
+        try:
+            depth, meta = read_map(path, "depth")
+            units = meta["units"]
+        except MapError:                    # a foreign depth: no declared units
+            with OpenEXR.File(str(path), separate_channels=True) as exr:
+                channels = {k: np.array(v.pixels) for k, v in exr.channels().items()}
+            name = next((n for n in ("Z", "Y", "R") if n in channels), None)
+            if name is None:
+                raise InputError(f"{path}: a depth prior needs a Z (or Y, R) channel; has "
+                                 f"{sorted(channels)}") from None
+            depth, units = channels[name].astype(np.float64), None
     else:
         raise InputError(f"{path}: a depth prior must be .exr or .npy")
     if depth.shape != tuple(shape):
         raise InputError(f"{path}: the prior is {depth.shape[-1]}x{depth.shape[0]}, the normals "
                          f"{shape[1]}x{shape[0]}")
-    return depth
+    return depth, units
 
 
-def _fuse(depth, mask, prior, crossover_px, K):
-    """Depth fused with a prior file or a named prior; returns (depth, report entries)."""
+def _fuse(depth, mask, prior, crossover_px, K, units):
+    """Depth fused with a prior file or a named prior; returns (depth, report entries, units).
+    A prior file that declares its units must be in ``units`` (orthographic) or, with K, in
+    millimetres; one that does not is taken to be in them."""
     from capture_pipeline.integration.prior_fusion import PRIORS, fuse_with_prior
 
     if prior in PRIORS:
         target = PRIORS[prior](depth, mask)
         scale = 1.0
     else:
-        target = read_depth(prior, depth.shape)
+        target, declared = read_depth(prior, depth.shape)
+        if K is not None:
+            units = declared or "mm"
+        elif declared is not None and declared != units:
+            raise InputError(f"{prior}: the prior is in {declared}, the integrated depth in "
+                             f"{units}; give --pixel-size (or a prior in {units})")
         known = mask & np.isfinite(target) & np.isfinite(depth)
         if not known.any():
             raise InputError(f"{prior}: the prior has no finite value on the mask")
@@ -100,27 +99,36 @@ def _fuse(depth, mask, prior, crossover_px, K):
     fused = fuse_with_prior(scale * depth, target, mask, crossover_px)
     return fused, {"prior": str(prior), "prior_crossover_px": crossover_px,
                    "prior_scale": scale,
-            "fusion": "screened Poisson, Nehab et al. 2005"}
+                   "fusion": "screened Poisson, Nehab et al. 2005"}, units
 
 
 def integrate_files(normals_path, out_dir, mask_path=None, K_path=None, method="dct",
-                    pixel_size: float = 1.0, force: bool = False, prior=None,
+                    pixel_size: float | None = None, force: bool = False, prior=None,
                     crossover_px: float = 64.0) -> dict:
     """Integrate a normal map to ``out_dir/depth.exr`` and ``report.json``; returns the report.
 
-    ``prior`` (a depth file in the output's units, or ``"plane"``) replaces the wavelengths
+    The depth map (:mod:`capture_pipeline.maps`) is in millimetres when the pixel pitch is
+    known (``pixel_size`` in mm, or the pitch the normal map declares; they must agree), in
+    pixels otherwise, and relative (median 1) for a perspective integration (``K_path``)
+    without a metric prior. ``prior`` (a depth file, or ``"plane"``) replaces the wavelengths
     above ``crossover_px`` pixels (see ``prior_fusion``); with K, the prior also sets the
     metric scale.
     """
-    import OpenEXR
-
     from capture_pipeline.integration import integrate_normals
-    from lightsim.atomic import atomic_path, write_text_atomic
+    from capture_pipeline.maps import read_map, write_map
+    from lightsim.atomic import write_text_atomic
 
     out = Path(out_dir)
     if (out / "depth.exr").exists() and not force:
         raise FileExistsError(f"{out / 'depth.exr'} exists; pass --force to overwrite")
-    normals = read_normals(normals_path)
+    if pixel_size is not None and not (np.isfinite(pixel_size) and pixel_size > 0):
+        raise InputError(f"--pixel-size {pixel_size}: must be a positive pitch in mm")
+    normals, meta = read_map(normals_path, "normal")
+    declared = meta.get("pixel_pitch_mm")
+    if pixel_size is not None and declared is not None and abs(pixel_size / declared - 1) > 0.01:
+        raise InputError(f"{normals_path}: the normal map declares a pitch of {declared:g} mm, "
+                         f"--pixel-size says {pixel_size:g} mm")
+    pitch = pixel_size if pixel_size is not None else declared
     finite = np.isfinite(normals).all(axis=2)
     mask = read_mask(mask_path, normals.shape[:2], "the normals") if mask_path else finite
     non_finite = int(np.count_nonzero(mask & ~finite))
@@ -128,23 +136,21 @@ def integrate_files(normals_path, out_dir, mask_path=None, K_path=None, method="
     if not mask.any():
         raise InputError(f"{mask_path or normals_path}: the mask is empty")
     K = read_intrinsics(K_path, normals.shape[:2]) if K_path else None
+    units = "relative" if K is not None else "mm" if pitch is not None else "px"
     t0 = time.perf_counter()
     depth = integrate_normals(np.where(finite[..., None], normals, 0.0), mask, method, K,
-                              pixel_size)
+                              1.0 if pitch is None else pitch)
     fusion = {}
     if prior is not None:
-        depth, fusion = _fuse(depth, mask, prior, crossover_px, K)
+        depth, fusion, units = _fuse(depth, mask, prior, crossover_px, K, units)
     seconds = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
-    with atomic_path(out / "depth.exr") as tmp:
-        OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage},
-                     {"Z": np.ascontiguousarray(depth.astype(np.float32))}).write(str(tmp))
+    write_map(out, "depth", depth, units=units, pitch_mm=pitch,
+              method=method)
     report = {"normals": str(normals_path), "mask": str(mask_path) if mask_path else None,
               "K": K.tolist() if K is not None else None, "method": method,
               "projection": "perspective" if K is not None else "orthographic",
-              "depth_units": "prior units" if fusion else
-              "relative (median 1)" if K is not None else
-              ("pixel_size units" if pixel_size != 1.0 else "pixels"),
+              "depth_units": units, "pixel_pitch_mm": pitch,
               "pixels": int(mask.sum()), "non_finite_normals_masked": non_finite,
               "seconds": round(seconds, 3), **fusion}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")

@@ -9,12 +9,51 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["run_photometric_stereo"]
+__all__ = ["DEFAULT_ALPHA", "layout_pitch_mm", "run_photometric_stereo", "write_ps_maps"]
 
 
 FLAT_FIELD_MODES = ("radiometric", "bias")
 LOBE_ALTERNATIONS = 3
 """Lobe fit / highlight removal / nearby re-estimation rounds of ``--method near``."""
+DEFAULT_ALPHA = 0.2
+"""GGX alpha written as the roughness map where no lobe is fitted (distant-light methods): an
+assumed satin varnish, said so in the report, so that every method's maps make an asset."""
+
+
+def layout_pitch_mm(layout: dict) -> float | None:
+    """The pixel pitch on the painting (mm) of a rig manifest's camera; None for a DiLiGenT
+    folder, which does not say."""
+    if "camera" not in layout:
+        return None
+    from capture_pipeline.ps.manifest import pixel_size_mm
+
+    return pixel_size_mm(layout)
+
+
+def write_ps_maps(out: Path, albedo, normals, mask, residual, pitch_mm, alpha=None, labels=None,
+                  specular=None) -> dict:
+    """Write the stage's maps through the map contract; returns the report's ``maps`` entry.
+
+    ``alpha`` (H, W) is the fitted GGX roughness (``DEFAULT_ALPHA`` when None), ``labels``
+    the 1-based material labels and ``specular`` the reflection map, where a lobe was fitted.
+    """
+    from capture_pipeline.maps import write_map
+
+    written = [write_map(out, "albedo", albedo, pitch_mm=pitch_mm),
+               write_map(out, "normal", normals, pitch_mm=pitch_mm),
+               write_map(out, "mask", mask, pitch_mm=pitch_mm),
+               write_map(out, "residual", np.where(mask, residual, 0.0), pitch_mm=pitch_mm)]
+    fitted = alpha is not None
+    alpha = np.full(mask.shape, DEFAULT_ALPHA) if alpha is None else alpha
+    written.append(write_map(out, "roughness", np.where(mask, alpha, 0.0), pitch_mm=pitch_mm,
+                             fitted=fitted))
+    if labels is not None:
+        written.append(write_map(out, "materials", np.where(mask, labels, 0), pitch_mm=pitch_mm))
+    if specular is not None:
+        written.append(write_map(out, "specular", specular, pitch_mm=pitch_mm))
+    return {"written": [meta["map"] for meta in written], "pixel_pitch_mm": pitch_mm,
+            "roughness": "fitted GGX lobe" if fitted else
+            f"assumed: GGX alpha {DEFAULT_ALPHA} everywhere (no lobe fitted by this method)"}
 
 
 def _frame_count_and_size(layout: dict) -> tuple[int, int, int]:
@@ -46,7 +85,6 @@ def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = F
     When all frames at once would exceed ``memory`` (bytes, or "6GB"), the frames are
     streamed and solved by bands of rows with resume (:mod:`.tiled`); for "near" that route fits
     the lobe on a sample of pixels and removes it in a second pass, without surface refinement."""
-    from capture_pipeline.imageio import normal_png_pixels, write_exr, write_png
     from capture_pipeline.ps import estimate_normals
     from capture_pipeline.ps.dataset import read_diligent, read_flat_frames
     from capture_pipeline.ps.flatfield import (check_flat_frames, correct_radiometric,
@@ -121,22 +159,16 @@ def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = F
     residual = np.sqrt(np.mean((prediction - images) ** 2, axis=(0, 3)))
     shadowed = int(((shading[..., 0] <= 0) & mask[None]).sum())
     out.mkdir(parents=True, exist_ok=True)
-    write_exr(out / "albedo.exr", {"R": albedo[..., 0], "G": albedo[..., 1], "B": albedo[..., 2]})
-    write_exr(out / "normal.exr", {"nx": normals[..., 0], "ny": normals[..., 1],
-                                    "nz": normals[..., 2]})
-    write_png(out / "normal.png", normal_png_pixels(normals))
-    write_png(out / "mask.png", (mask * 255).astype(np.uint8))
-    write_exr(out / "residual.exr", {"Y": np.where(mask, residual, 0.0)})
-    if lobe is not None:
-        write_exr(out / "roughness.exr", {"Y": np.where(mask, lobe["alpha_map"], 0.0)})
-        write_png(out / "materials.png", np.where(mask, lobe["labels"] + 1, 0).astype(np.uint8))
-        write_exr(out / "specular.exr", {"Y": lobe["reflection"]})
+    maps = write_ps_maps(out, albedo, normals, mask, residual, layout_pitch_mm(layout),
+                         None if lobe is None else lobe["alpha_map"],
+                         None if lobe is None else lobe["labels"] + 1,
+                         None if lobe is None else lobe["reflection"])
     report = {"dataset": str(dataset), "method": method, "images": len(data["names"]),
               "flat_field": None if flat is None else {"frames": str(flat), "mode": flat_mode},
               "specular_lobe": None if lobe is None else {
                   "model": "GGX", "ior": ior, "materials": len(lobe["clusters"]),
                   "roughness": lobe["alpha"], "clusters": lobe["clusters"]},
-              "light_directions": lights.tolist(), "pixels": int(mask.sum()),
+              "maps": maps, "light_directions": lights.tolist(), "pixels": int(mask.sum()),
               "shadowed_observations": shadowed,
               "saturated_pixels": int((saturated & mask).sum()),
               "mean_residual": float(residual[mask].mean()), "seconds": round(seconds, 3),

@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["MANIFEST_SUFFIXES", "manifest_layout", "nearby_geometry", "read_manifest"]
+__all__ = ["MANIFEST_SUFFIXES", "manifest_layout", "nearby_geometry", "pixel_size_mm",
+           "read_manifest"]
 
 MANIFEST_SUFFIXES = (".json", ".yaml", ".yml")
 
@@ -95,6 +96,11 @@ def nearby_geometry(layout: dict, h: int, w: int, rows: slice = slice(None)) -> 
                                          "rgb", "plane_z_mm")} | {
         "pixel_x_mm": pixel_x, "pixel_y_mm": pixel_y, "pixel_size_mm": pixel_size,
         "view": view}
+
+
+def pixel_size_mm(layout: dict) -> float:
+    """The size of a pixel on the painting plane (mm) of a :func:`manifest_layout`."""
+    return _pixel_coordinates(layout["camera"], 1, 1, layout["plane_z_mm"], layout["path"])[2]
 
 
 def read_manifest(path) -> dict:

@@ -340,7 +340,8 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
     """
     from rich.progress import Progress
 
-    from capture_pipeline.imageio import normal_png_pixels, read_mask, write_exr, write_png
+    from capture_pipeline.imageio import read_mask
+    from capture_pipeline.ps.io import layout_pitch_mm, write_ps_maps
     from lightsim.atomic import write_text_atomic
 
     out = Path(out_dir)
@@ -439,16 +440,10 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
             mask &= np.isfinite(maps["normals"]).all(axis=2)
     seconds = time.perf_counter() - t0
     normals, albedo, residual = maps["normals"], maps["albedo"], maps["residual"]
-    write_exr(out / "albedo.exr", {"R": albedo[..., 0], "G": albedo[..., 1], "B": albedo[..., 2]})
-    write_exr(out / "normal.exr", {"nx": normals[..., 0], "ny": normals[..., 1],
-                                    "nz": normals[..., 2]})
-    write_png(out / "normal.png", normal_png_pixels(normals))
-    write_png(out / "mask.png", (mask * 255).astype(np.uint8))
-    write_exr(out / "residual.exr", {"Y": residual})
-    if lobe is not None:
-        write_exr(out / "roughness.exr", {"Y": np.where(mask, cluster_alpha[labels], 0.0)})
-        write_png(out / "materials.png", np.where(mask, labels + 1, 0).astype(np.uint8))
-        write_exr(out / "specular.exr", {"Y": maps["reflection"]})
+    written = write_ps_maps(out, albedo, normals, mask, residual, layout_pitch_mm(source),
+                            None if lobe is None else cluster_alpha[labels],
+                            None if lobe is None else labels + 1,
+                            None if lobe is None else maps["reflection"])
     shadowed, saturated = maps["shadowed"], maps["saturated"]
     resumed = counts["resumed"]
     report = {"dataset": str(source.get("path", source["folder"])), "method": method,
@@ -457,7 +452,8 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
               "specular_lobe": lobe,
               "memory_budget_gib": round(budget / 2**30, 3), "band_rows": rows,
               "bands": len(tops), "bands_resumed": resumed,
-              "light_directions": source["lights"].tolist(), "pixels": int(mask.sum()),
+              "maps": written, "light_directions": source["lights"].tolist(),
+              "pixels": int(mask.sum()),
               "shadowed_observations": shadowed, "saturated_pixels": saturated,
               "mean_residual": float(residual[mask].mean()), "seconds": round(seconds, 3),
               "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}

@@ -56,7 +56,9 @@ _CHANNELS = {"r": [0], "g": [1], "b": [2], "a": [3], "rgb": [0, 1, 2]}
 
 
 def _srgb_to_linear(values: np.ndarray) -> np.ndarray:
-    return np.where(values <= 0.04045, values / 12.92, ((values + 0.055) / 1.055) ** 2.4)
+    from lightsim.display import srgb_decode
+
+    return srgb_decode(values)
 
 
 class MaterialTranslator:

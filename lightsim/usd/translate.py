@@ -83,15 +83,16 @@ def painting_of(prim) -> str | None:
     """Path of the painting whose painted surface a gprim is, or None.
 
     The painted surface is every gprim below a prim carrying ``lightsim:support``, except those
-    below a child named ``Frame``.
+    below a child named ``Frame``. A painting asset referenced into a scene's painting carries
+    the attribute too: the outermost such prim (the painting in the room, with its title) wins.
     """
-    below = []
+    below, found = [], None
     while prim and prim.GetPath() != prim.GetPath().absoluteRootPath:
         if prim.HasAttribute(PAINTING_ATTRIBUTE):
-            return None if "Frame" in below else str(prim.GetPath())
+            found = None if "Frame" in below else str(prim.GetPath())
         below.append(prim.GetName())
         prim = prim.GetParent()
-    return None
+    return found
 
 
 def read_portal(prim, matrix):

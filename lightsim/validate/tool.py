@@ -89,7 +89,9 @@ def load_candidate(path: Path, space: str) -> np.ndarray:
     if image.ndim == 2:
         image = np.repeat(image[..., None], 3, axis=2)
     if space == "srgb":
-        image = np.where(image <= 0.04045, image / 12.92, ((image + 0.055) / 1.055) ** 2.4)
+        from lightsim.display import srgb_decode
+
+        image = srgb_decode(image)
     return image[..., :3]
 
 
