@@ -338,6 +338,53 @@ def _cmd_capture_asset(args) -> int:
     return 0
 
 
+def _cmd_capture_run(args) -> int:
+    from capture_pipeline.session import run_session
+
+    def said(name, status, seconds):
+        print(f"{name:>12}: {status}" + (f" in {seconds:.1f} s" if status == "ran" else
+                                         " (finished before, inputs unchanged)"), flush=True)
+
+    try:
+        with _input_errors():
+            summary = run_session(args.session, args.out, args.force, sys.stderr.isatty(),
+                                  on_stage=said)
+    except KeyboardInterrupt:
+        print(f"interrupted: finished stages are kept in {args.out}; run the same command "
+              "again to resume", file=sys.stderr)
+        return 130
+    figures = summary["figures"]
+    print(f"{summary['asset']}\n{summary['preview']}\n{figures['pixels']} pixels, relief "
+          f"{figures['relief_mm']:.3g} mm, {figures['triangles']} triangles")
+    return 0
+
+
+def _cmd_capture_synthesize(args) -> int:
+    from pathlib import Path
+
+    from rich.progress import Progress
+
+    from capture_pipeline.synthetic import render_capture_session
+
+    out = Path(args.out)
+    if (out / "session.yaml").exists() and not args.force:
+        raise SceneError(f"{out / 'session.yaml'} exists; pass --force to overwrite")
+    height, width = args.size
+    with _input_errors():
+        if height < 8 or width < 8 or not args.pitch_mm > 0 or not 0 <= args.alpha < 1:
+            raise ValueError("--size needs at least 8 x 8 px, --pitch-mm a positive pitch and "
+                             "--alpha a roughness in [0, 1)")
+        with Progress(disable=not sys.stderr.isatty(), transient=True) as bar:
+            task = bar.add_task("rendering the rig's 32 frames", total=32)
+            facts = render_capture_session(out, (height, width), args.pitch_mm, args.alpha,
+                                           seed=args.seed, support=args.support,
+                                           progress=lambda k: bar.advance(task))
+    print(f"{facts['frames']} frames of {width} x {height} px ({facts['size_mm'][0]:g} x "
+          f"{facts['size_mm'][1]:g} mm, relief {facts['relief_mm']:.3g} mm)\n"
+          f"{facts['session']}\n{facts['truth']}/  (the maps it was rendered from)")
+    return 0
+
+
 def _cmd_capture_ps(args) -> int:
     from capture_pipeline.ps.io import run_photometric_stereo
 
@@ -542,6 +589,24 @@ def build_parser() -> argparse.ArgumentParser:
                            help="wavelength (pixels) where prior and normals weigh one half")
     integrate.add_argument("--force", action="store_true")
     integrate.set_defaults(func=_cmd_capture_integrate)
+    run = capture.add_parser("run", help="a capture session (SESSION.yaml) to a painting "
+                             "asset: photometric stereo, integration, asset, preview")
+    run.add_argument("session", help="session file (capture_pipeline.session)")
+    run.add_argument("--out", required=True)
+    run.add_argument("--force", action="store_true", help="rerun every stage")
+    run.set_defaults(func=_cmd_capture_run)
+    synthesize = capture.add_parser("synthesize", help="render a capture session of a synthetic "
+                                    "painted panel (frames, rig.json, session.yaml, truth/)")
+    synthesize.add_argument("--out", required=True)
+    synthesize.add_argument("--size", nargs=2, type=int, default=(72, 96),
+                            metavar=("H", "W"), help="frame size in pixels (72 96)")
+    synthesize.add_argument("--pitch-mm", type=float, default=0.5)
+    synthesize.add_argument("--alpha", type=float, default=0.0,
+                            help="varnish GGX roughness (0: matte paint, no varnish)")
+    synthesize.add_argument("--support", default="wood", choices=["wood", "canvas"])
+    synthesize.add_argument("--seed", type=int, default=0)
+    synthesize.add_argument("--force", action="store_true")
+    synthesize.set_defaults(func=_cmd_capture_synthesize)
     ps = capture.add_parser("ps", help="photometric stereo (DiLiGenT folder or rig manifest)")
     ps.add_argument("dataset", help="folder with filenames.txt, light_*.txt, images, mask.png; "
                                     "or a rig manifest .json (capture_pipeline.ps.manifest)")

@@ -58,20 +58,27 @@ class AssetInputError(ValueError):
     """Bad maps: the message names the file."""
 
 
-def read_maps(folder) -> dict:
-    """The painting's maps from a folder, through :mod:`capture_pipeline.maps`: albedo (linear
-    RGB), normals (camera frame), roughness (GGX alpha), and, when present, depth with its
-    units and the mask, all of one size."""
+def read_maps(folders) -> dict:
+    """The painting's maps, through :mod:`capture_pipeline.maps`: albedo (linear RGB), normals
+    (camera frame), roughness (GGX alpha), and, when present, depth with its units and the
+    mask, all of one size. ``folders`` is a folder or a list of them (e.g. the photometric
+    stereo's and the integration's), searched in order for each map."""
     from capture_pipeline.maps import MapError, find_map, read_map
 
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise AssetInputError(f"{folder}: not a folder of maps")
+    folders = [Path(f) for f in (folders if isinstance(folders, (list, tuple)) else [folders])]
+    for folder in folders:
+        if not folder.is_dir():
+            raise AssetInputError(f"{folder}: not a folder of maps")
+
+    def holder(name):
+        return next((f for f in folders if find_map(f, name) is not None), folders[0])
+
     try:
-        albedo, meta = read_map(folder, "albedo")
+        albedo, meta = read_map(holder("albedo"), "albedo")
         shape = albedo.shape[:2]
         maps = {"albedo": albedo, "pitch_mm": meta.get("pixel_pitch_mm"), "assumed": []}
         for name in ("normal", "roughness", "depth", "mask"):
+            folder = holder(name)
             if name in ("depth", "mask") and find_map(folder, name) is None:
                 continue
             maps[name], meta = read_map(folder, name, shape=shape, against="the albedo",
@@ -244,6 +251,8 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
     if (out / "painting.usda").exists() and not force:
         raise FileExistsError(f"{out / 'painting.usda'} exists; pass --force to overwrite")
     maps = read_maps(maps_dir)
+    folders = maps_dir if isinstance(maps_dir, (list, tuple)) else [maps_dir]
+    maps_dir = " + ".join(str(f) for f in folders)       # for the messages
     h, w = maps["albedo"].shape[:2]
     pitch = width_mm / max(w - 1, 1)
     if abs(pitch * (h - 1) - height_mm) > 0.02 * height_mm:
@@ -262,6 +271,12 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
         LOGGER.warning("%s: %d pixels of the depth lie far outside its 0.1-99.9 %% range "
                        "(%.3g mm): spikes from bad normals? They are kept in the mesh",
                        maps_dir, relief["relief_outliers"], relief["relief_p99_mm"])
+    inside = maps["mask"] if "mask" in maps else np.ones((h, w), bool)
+    above_1 = float(np.mean(maps["albedo"][inside] > 1.0))
+    if above_1 > 0.01:
+        LOGGER.warning("%s: %.0f %% of the albedo is above 1 (a reflectance cannot be): the "
+                       "rig's LED intensities are not calibrated to a white target; the texture "
+                       "is clipped", maps_dir, 100 * above_1)
     mesh = grid_mesh(np.nan_to_num(depth - np.nanmedian(depth)), maps.get("mask"), pitch, step)
     grid_triangles = len(mesh.faces)
     if decimate is not None:
@@ -296,7 +311,7 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
     write_png(out / "thumbnail.png", thumbnail)
     _usd(out, mesh, normals, (width_mm, height_mm), support, ior, "./thumbnail.png", panel)
     _glb(out, mesh, normals, textures, ior, panel)
-    report = {"maps": str(maps_dir), "support": support, "ior": ior,
+    report = {"maps": [str(f) for f in folders], "support": support, "ior": ior,
               "size_mm": [width_mm, height_mm], "pixel_pitch_mm": pitch,
               "vertices": int(len(mesh.vertices)), "triangles": int(len(mesh.faces)),
               "grid_triangles": grid_triangles, "decimate": decimate, "panel_mm": panel_mm,
@@ -304,6 +319,7 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
               "non_finite_normals": maps["non_finite_normals"], "pyramids": pyramids,
               "texture_size": list(textures["albedo"].shape[1::-1]), "pyramidal_tiffs": tiffs,
               "relief_mm": float(np.ptp(mesh.vertices[:, 2])), **relief,
+              "albedo_above_1": above_1,
               "depth": depth_source, "assumed_units": maps["assumed"],
               "normal_map": "tangent space, baked against the exported mesh's vertex normals",
               "roughness_map": "perceptual roughness = sqrt(GGX alpha of the roughness map)"}

@@ -145,9 +145,11 @@ def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = F
                                                            np.nan_to_num(flat_normals)), np.nan)
     lobe = None
     for _ in range(LOBE_ALTERNATIONS if method == "near" else 0):
-        # highlights bias the Lambertian normals: fit the lobe, remove it, re-estimate
-        lobe = fit_lobe_per_material(data["nearby"], images, normals, points, mask, ior,
-                                     albedo, materials)
+        # highlights bias the Lambertian normals: fit the lobe, remove it, re-estimate; a
+        # pixel the last estimate left undefined (no light above its normal) sits out the fit
+        fitted = mask & np.isfinite(normals).all(axis=2) & np.isfinite(albedo).all(axis=2)
+        lobe = fit_lobe_per_material(data["nearby"], images, np.nan_to_num(normals), points,
+                                     fitted, ior, np.nan_to_num(albedo), materials)
         diffuse_only = images - lobe["highlight"][..., None]
         normals, albedo, vectors, _, points = _estimate_near({**data["nearby"],
                                                               "images": diffuse_only}, mask)

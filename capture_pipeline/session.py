@@ -1,0 +1,266 @@
+"""``lightsim capture run SESSION.yaml --out DIR``: a capture session to a painting asset.
+
+A session file (YAML or JSON; paths relative to it) names the painting and its capture::
+
+    painting: {title: "Alfonso I d'Este", size_mm: [984, 1270], support: canvas}
+    rig: rig.json                 # a rig manifest (capture_pipeline.ps.manifest), or
+    # dataset: diligent/          # a DiLiGenT-layout folder (distant lights)
+    flat: flat/                   # optional: flat-target frames, one per light
+    photometric_stereo: {method: near, materials: 1, memory: 6GB, flat_mode: radiometric}
+    integration: {method: lsq}
+    asset: {step: 1, decimate: null, panel_mm: null}
+
+and the stages (:data:`STAGES`) run in order, each into its own folder of ``DIR`` with its
+``report.json``: ``ps`` (photometric stereo), ``integration`` (depth), ``asset`` (USD and
+glTF), ``preview`` (a sheet of albedo, normals, shaded relief and the asset's thumbnail). The
+maps pass between them through :mod:`capture_pipeline.maps`.
+
+Each stage records a key (a digest of its parameters, its input files and the keys of the
+stages before it) in ``.stage.json`` once it has finished: a rerun keeps every stage whose key
+still holds and runs the rest, so changing the integration method reruns integration, asset
+and preview but not photometric stereo, and an interrupted stage resumes where its own
+command would (the tiled photometric stereo keeps its finished bands). A stage that fails
+raises :class:`StageError` naming the stage and the file; the stages before it stay.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+import time
+from pathlib import Path
+
+__all__ = ["STAGES", "StageError", "read_session", "run_session"]
+
+SESSION_KEYS = {"painting", "rig", "dataset", "flat", "photometric_stereo", "integration",
+                "asset"}
+
+
+class StageError(ValueError):
+    """A stage of a session could not run: the message names the stage and the file."""
+
+
+def _fail(path, message: str):
+    raise ValueError(f"{path}: {message}")
+
+
+def read_session(path) -> dict:
+    """The session file, validated, with its paths made absolute.
+
+    Raises
+    ------
+    ValueError
+        Unreadable file, an unknown key, a missing painting size or support, no capture.
+    """
+    import yaml
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+        session = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, yaml.YAMLError) as error:
+        raise ValueError(f"{path}: not a readable session file ({error})") from None
+    if not isinstance(session, dict):
+        _fail(path, "a session is a mapping with 'painting' and 'rig' (or 'dataset')")
+    unknown = set(session) - SESSION_KEYS
+    if unknown:
+        _fail(path, f"unknown key(s) {sorted(unknown)}; a session has {sorted(SESSION_KEYS)}")
+    painting = session.get("painting")
+    if not isinstance(painting, dict):
+        _fail(path, "'painting' must give size_mm: [W, H] and support: wood|canvas")
+    size = painting.get("size_mm")
+    try:
+        size = [float(v) for v in size]
+    except (TypeError, ValueError):
+        size = None
+    if size is None or len(size) != 2 or not all(v > 0 and v < float("inf") for v in size):
+        _fail(path, f"painting.size_mm must be two positive lengths in mm, got {size!r}")
+    from capture_pipeline.asset.painting import IOR_BY_SUPPORT
+
+    if painting.get("support") not in IOR_BY_SUPPORT:
+        _fail(path, f"painting.support must be one of {sorted(IOR_BY_SUPPORT)}")
+    if ("rig" in session) == ("dataset" in session):
+        _fail(path, "give one of 'rig' (a rig manifest) or 'dataset' (a DiLiGenT folder)")
+    for key in ("photometric_stereo", "integration", "asset"):
+        if not isinstance(session.get(key, {}), dict):
+            _fail(path, f"'{key}' must be a mapping of options")
+    resolved = dict(session, painting={**painting, "size_mm": size})
+    for key in ("rig", "dataset", "flat"):
+        if session.get(key) is not None:
+            target = (path.parent / str(session[key])).resolve()
+            if not target.exists():
+                _fail(path, f"{key}: {target} does not exist")
+            resolved[key] = str(target)
+    resolved["path"] = str(path.resolve())
+    return resolved
+
+
+def _file_digest(path: Path, hasher) -> None:
+    """Small files by content; frames (they can be 100 MP each) by size and mtime."""
+    stat = path.stat()
+    if stat.st_size < 1 << 20:
+        hasher.update(path.read_bytes())
+    else:
+        hasher.update(f"{stat.st_size}:{stat.st_mtime_ns}".encode())
+
+
+def _inputs_digest(paths) -> str:
+    hasher = hashlib.sha256()
+    for path in paths:
+        path = Path(path)
+        for item in sorted(path.rglob("*")) if path.is_dir() else [path]:
+            if item.is_file():
+                hasher.update(str(item.name).encode())
+                _file_digest(item, hasher)
+    return hasher.hexdigest()
+
+
+def _capture_inputs(session: dict) -> list:
+    if "rig" in session:
+        from capture_pipeline.ps.manifest import manifest_layout
+
+        layout = manifest_layout(session["rig"])
+        files = [session["rig"]] + [str(Path(layout["folder"]) / n) for n in layout["names"]]
+        if layout.get("mask_path"):
+            files.append(str(layout["mask_path"]))
+    else:
+        files = [session["dataset"]]
+    return files + ([session["flat"]] if session.get("flat") else [])
+
+
+def _stage_ps(session, folder: Path, progress: bool) -> dict:
+    from capture_pipeline.ps.io import run_photometric_stereo
+
+    options = {"method": "near" if "rig" in session else "robust",
+               **session.get("photometric_stereo", {})}
+    support = session["painting"]["support"]
+    from capture_pipeline.asset.painting import IOR_BY_SUPPORT
+
+    return run_photometric_stereo(
+        session.get("rig") or session["dataset"], folder, options["method"], force=False,
+        flat=session.get("flat"), flat_mode=options.get("flat_mode", "radiometric"),
+        ior=float(options.get("ior", session["painting"].get("ior", IOR_BY_SUPPORT[support]))),
+        memory=options.get("memory", "6GB"), progress=progress,
+        materials=int(options.get("materials", 1)))
+
+
+def _stage_integration(session, folder: Path, progress: bool) -> dict:
+    from capture_pipeline.integration.io import integrate_files
+
+    options = {"method": "lsq", **session.get("integration", {})}
+    ps = folder.parent / "ps"
+    return integrate_files(ps / "normal.exr", folder, ps / "mask.png", None, options["method"],
+                           options.get("pixel_size_mm"), True, options.get("prior"),
+                           float(options.get("prior_crossover_px", 64.0)))
+
+
+def _stage_asset(session, folder: Path, progress: bool) -> dict:
+    from capture_pipeline.asset.painting import write_painting_asset
+
+    options = session.get("asset", {})
+    painting = session["painting"]
+    report = write_painting_asset(
+        [folder.parent / "ps", folder.parent / "integration"], folder, painting["support"],
+        painting["size_mm"], painting.get("ior"), int(options.get("step", 1)), True,
+        options.get("decimate"), options.get("panel_mm"), bool(options.get("tiff", False)))
+    if painting.get("title"):
+        _title_asset(folder / "painting.usda", str(painting["title"]))
+    return report
+
+
+def _title_asset(path: Path, title: str) -> None:
+    """Record the painting's title on the asset's root prim (``lightsim:title``)."""
+    from pxr import Sdf
+
+    from lightsim.atomic import atomic_path
+
+    layer = Sdf.Layer.FindOrOpen(str(path))
+    root = layer.GetPrimAtPath("/Painting")
+    attribute = Sdf.AttributeSpec(root, "lightsim:title", Sdf.ValueTypeNames.String)
+    attribute.default = title
+    text = layer.ExportToString()
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+
+
+def _stage_preview(session, folder: Path, progress: bool) -> dict:
+    from capture_pipeline.preview import preview_sheet
+
+    out = folder.parent
+    return preview_sheet(out / "ps", out / "integration", out / "asset", folder / "sheet.png",
+                         session["painting"].get("title") or Path(session["path"]).stem)
+
+
+STAGES = {"ps": _stage_ps, "integration": _stage_integration, "asset": _stage_asset,
+          "preview": _stage_preview}
+"""Stage name -> runner(session, folder, progress) returning the stage's report, in order."""
+
+
+def _parameters(session: dict, name: str) -> dict:
+    return {"ps": {k: session.get(k) for k in ("photometric_stereo", "flat")}
+            | {"support": session["painting"]["support"], "ior": session["painting"].get("ior")},
+            "integration": session.get("integration", {}),
+            "asset": {"asset": session.get("asset", {}), "painting": session["painting"]},
+            "preview": {"title": session["painting"].get("title")}}[name]
+
+
+def run_session(session_path, out_dir, force: bool = False, progress: bool = False,
+                on_stage=None) -> dict:
+    """Run (or resume) a capture session into ``out_dir``; returns the summary report (also
+    ``out_dir/report.json``).
+
+    ``force`` reruns every stage. ``on_stage(name, status, seconds)`` is called after each
+    stage, ``status`` "ran" or "kept".
+
+    Raises
+    ------
+    ValueError
+        A bad session file.
+    StageError
+        A stage failed; the finished stages are kept.
+    """
+    from lightsim.atomic import write_text_atomic
+
+    session = read_session(session_path)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    upstream = _inputs_digest(_capture_inputs(session))
+    summary = {"session": session["path"], "painting": session["painting"], "stages": {}}
+    for name, runner in STAGES.items():
+        folder = out / name
+        key = hashlib.sha256(json.dumps([name, _parameters(session, name), upstream],
+                                        sort_keys=True, default=str).encode()).hexdigest()
+        done, started = folder / ".stage.json", folder / ".stage-started.json"
+        t0 = time.perf_counter()
+        if not force and done.is_file() and json.loads(done.read_text()).get("key") == key:
+            status = "kept"
+        else:
+            resumable = (not force and started.is_file() and not done.is_file()
+                         and json.loads(started.read_text()).get("key") == key)
+            if folder.exists() and not resumable:
+                shutil.rmtree(folder)       # stale or forced: its outputs no longer hold
+            folder.mkdir(parents=True, exist_ok=True)
+            write_text_atomic(started, json.dumps({"key": key}) + "\n")
+            try:
+                runner(session, folder, progress)
+            except (ValueError, FileExistsError, OSError) as error:
+                raise StageError(f"stage {name}: {error}") from None
+            write_text_atomic(done, json.dumps({"key": key, "finished": time.time()}) + "\n")
+            started.unlink()
+            status = "ran"
+        seconds = time.perf_counter() - t0
+        summary["stages"][name] = {"status": status, "seconds": round(seconds, 3),
+                                   "folder": str(folder), "report": str(folder / "report.json")}
+        if on_stage is not None:
+            on_stage(name, status, seconds)
+        upstream = key
+    reports = {name: json.loads((out / name / "report.json").read_text()) for name in STAGES}
+    summary["figures"] = {
+        "pixels": reports["ps"]["pixels"], "mean_residual": reports["ps"]["mean_residual"],
+        "depth_units": reports["integration"]["depth_units"],
+        "relief_mm": reports["asset"]["relief_mm"], "triangles": reports["asset"]["triangles"]}
+    summary["asset"] = str(out / "asset" / "painting.usda")
+    summary["preview"] = str(out / "preview" / "sheet.png")
+    write_text_atomic(out / "report.json", json.dumps(summary, indent=2) + "\n")
+    return summary

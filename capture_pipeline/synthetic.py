@@ -1,0 +1,193 @@
+"""A capture session rendered with Mitsuba: a synthetic painted panel under the reference rig.
+
+The panel is a ground with brush strokes, each stroke a pigment colour and a ridge of impasto
+(heights in mm), under a varnish (Mitsuba's ``roughplastic``: GGX of roughness ``alpha``, index
+``ior``, over the textured diffuse base). It is photographed as the reference workflow does:
+an orthographic camera looking down at the panel and 32 LEDs at 15 and 45 degrees elevation,
+300 mm from its centre, one frame per LED, with photon and read noise, written as 16-bit linear
+PNGs. Everything the capture pipeline should recover is written beside the frames as maps of
+the contract (:mod:`capture_pipeline.maps`): ``truth/albedo``, ``normal``, ``depth``,
+``roughness``, ``mask``.
+
+Written into ``out``: ``frames/000.png ...``, ``rig.json`` (LED positions, the camera's pixel
+size, and LED intensities in the frames' units chosen so that photometric stereo's albedo is
+the reflectance, as a white reference target would calibrate them), ``session.yaml`` (for
+``lightsim capture run``) and ``truth/``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["PIGMENTS", "painted_panel", "render_capture_session", "rig_leds"]
+
+PIGMENTS = {
+    "lead white": (0.80, 0.78, 0.72), "vermilion": (0.55, 0.08, 0.05),
+    "yellow ochre": (0.55, 0.40, 0.12), "azurite": (0.10, 0.20, 0.45),
+    "green earth": (0.22, 0.30, 0.18), "bone black": (0.04, 0.04, 0.04),
+}
+"""Linear-RGB reflectances of the strokes' pigments (rounded, for a test panel: not measured)."""
+
+GROUND = (0.30, 0.20, 0.12)
+"""A warm brown imprimitura (linear RGB)."""
+
+
+def rig_leds(distance_mm: float = 300.0) -> np.ndarray:
+    """(32, 3) LED positions (mm): 16 azimuths at 15 and 16 at 45 degrees elevation."""
+    return np.array([[distance_mm * math.cos(math.radians(e)) * math.cos(2 * math.pi * k / 16),
+                      distance_mm * math.cos(math.radians(e)) * math.sin(2 * math.pi * k / 16),
+                      distance_mm * math.sin(math.radians(e))]
+                     for e in (15, 45) for k in range(16)])
+
+
+def painted_panel(height: int, width: int, pitch_mm: float, strokes: int = 60, seed: int = 0):
+    """((H, W, 3) linear albedo, (H, W) relief in mm) of a ground with brush strokes.
+
+    Each stroke is an elongated Gaussian ridge (0.05 ... 0.25 mm high, 4 ... 14 mm long) that
+    lays its pigment where it is thicker than a tenth of its height."""
+    rng = np.random.default_rng(seed)
+    y, x = (np.mgrid[0:height, 0:width] * pitch_mm).astype(float)
+    albedo = np.broadcast_to(np.array(GROUND), (height, width, 3)).copy()
+    relief = np.zeros((height, width))
+    colours = list(PIGMENTS.values())
+    for _ in range(strokes):
+        cx, cy = rng.uniform(0, width * pitch_mm), rng.uniform(0, height * pitch_mm)
+        angle, length = rng.uniform(0, np.pi), rng.uniform(4.0, 14.0)
+        breadth, peak = rng.uniform(1.5, 3.0), rng.uniform(0.05, 0.2)
+        u = (x - cx) * np.cos(angle) + (y - cy) * np.sin(angle)
+        v = -(x - cx) * np.sin(angle) + (y - cy) * np.cos(angle)
+        ridge = peak * np.exp(-(u / (length / 2)) ** 4 - (v / breadth) ** 2)
+        covered = ridge > 0.1 * peak
+        albedo[covered] = colours[rng.integers(len(colours))]
+        relief += ridge
+    return albedo, relief
+
+
+def _normals_of(relief: np.ndarray, pitch_mm: float) -> np.ndarray:
+    """(H, W, 3) unit normals of a height field (rows run down: +y is up the panel)."""
+    dzdx = np.gradient(relief, axis=1) / pitch_mm
+    dzdy = -np.gradient(relief, axis=0) / pitch_mm
+    normals = np.stack([-dzdx, -dzdy, np.ones_like(relief)], axis=2)
+    return normals / np.linalg.norm(normals, axis=2, keepdims=True)
+
+
+def _panel_mesh(mi, relief, pitch_mm, albedo, alpha, ior):
+    h, w = relief.shape
+    jj, ii = np.meshgrid(np.arange(w), np.arange(h))
+    x = (jj - (w - 1) / 2) * pitch_mm
+    y = ((h - 1) / 2 - ii) * pitch_mm
+    vertices = np.stack([x, y, relief], axis=2).reshape(-1, 3) / 1000.0
+    index = np.arange(h * w).reshape(h, w)
+    a, b, c, d = index[:-1, :-1], index[:-1, 1:], index[1:, :-1], index[1:, 1:]
+    faces = np.concatenate([np.stack([c, d, b], 2).reshape(-1, 3),
+                            np.stack([c, b, a], 2).reshape(-1, 3)])
+    uv = np.stack([jj / (w - 1), ii / (h - 1)], axis=2).reshape(-1, 2)  # Mitsuba: v down
+    texture = {"type": "bitmap", "bitmap": mi.Bitmap(albedo.astype(np.float32)),
+               "filter_type": "nearest", "wrap_mode": "clamp"}
+    props = mi.Properties()
+    props["bsdf"] = mi.load_dict(
+        {"type": "roughplastic", "distribution": "ggx", "alpha": float(alpha),
+         "int_ior": float(ior), "nonlinear": False, "diffuse_reflectance": texture}
+        if alpha > 0 else {"type": "diffuse", "reflectance": texture})
+    mesh = mi.Mesh("panel", len(vertices), len(faces), props=props, has_vertex_normals=True,
+                   has_vertex_texcoords=True)
+    params = mi.traverse(mesh)
+    params["vertex_positions"] = mi.Float(vertices.astype(np.float32).ravel())
+    params["faces"] = mi.UInt(faces.astype(np.uint32).ravel())
+    params["vertex_normals"] = mi.Float(_normals_of(relief, pitch_mm).astype(
+        np.float32).reshape(-1))
+    params["vertex_texcoords"] = mi.Float(uv.astype(np.float32).ravel())
+    params.update()
+    return mesh
+
+
+def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha: float = 0.25,
+                           ior: float = 1.55, noise: float = 0.002, spp: int = 16,
+                           seed: int = 0, support: str = "wood", progress=None) -> dict:
+    """Render the panel's frames, rig manifest, session file and truth maps into ``out``.
+
+    Parameters
+    ----------
+    size_px : (H, W)
+        Frame size; the panel fills it at ``pitch_mm`` per pixel.
+    alpha, ior : float
+        The varnish's GGX roughness and refractive index.
+    noise : float
+        Read noise, as a fraction of the brightest pixel (photon noise follows the signal).
+    progress : callable, optional
+        ``progress(frame_index)`` after each frame.
+
+    Returns
+    -------
+    dict : the files written and the panel's figures.
+    """
+    import cv2
+
+    from capture_pipeline.maps import write_map
+    from lightsim.atomic import atomic_path, write_text_atomic
+    from lightsim.mitsuba.variant import mitsuba
+
+    mi, _ = mitsuba()
+    out = Path(out)
+    h, w = size_px
+    albedo, relief = painted_panel(h, w, pitch_mm, strokes=max(8, h * w // 200), seed=seed)
+    mesh = _panel_mesh(mi, relief, pitch_mm, albedo, alpha, ior)
+    leds = rig_leds()
+    half_w = w * pitch_mm / 2000.0       # Mitsuba's orthographic view is 2 wide, 2 / aspect high
+    sensor = {"type": "orthographic",
+              "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 1], target=[0, 0, 0],
+                                                         up=[0, 1, 0])
+              @ mi.ScalarTransform4f().scale([half_w, half_w, 1]),
+              "film": {"type": "hdrfilm", "width": w, "height": h, "pixel_format": "rgb",
+                       "rfilter": {"type": "box"}},
+              "sampler": {"type": "independent", "sample_count": spp, "seed": seed}}
+    frames = []
+    for k, led in enumerate(leds):
+        scene = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "panel": mesh,
+                              "led": {"type": "point", "position": [float(v) for v in led / 1000],
+                                      "intensity": {"type": "rgb", "value": [1.0, 1.0, 1.0]}},
+                              "sensor": sensor})
+        frames.append(np.array(mi.render(scene, seed=k), dtype=np.float64))
+        if progress is not None:
+            progress(k)
+    frames = np.array(frames)
+    brightest = float(frames.max())
+    rng = np.random.default_rng(seed + 1)
+    electrons = 20000.0                        # full well: photon noise 0.7 % at the top
+    noisy = rng.poisson(np.clip(frames / brightest, 0, None) * electrons) / electrons
+    noisy = noisy + rng.normal(0.0, noise, noisy.shape)
+    (out / "frames").mkdir(parents=True, exist_ok=True)
+    names = []
+    for k, frame in enumerate(np.clip(noisy, 0, 1)):
+        name = f"frames/{k:03d}.png"
+        with atomic_path(out / name, suffix=".png") as tmp:
+            cv2.imwrite(str(tmp), np.round(frame[..., ::-1] * 65535).astype(np.uint16))
+        names.append(name)
+    # Mitsuba's pixel is (rho / pi) I cos / d^2 (W/sr, m); over the brightest pixel and in mm:
+    intensity = float(1e6 / (math.pi * brightest))
+    manifest = {"camera": {"pixel_size_mm": pitch_mm}, "plane_z_mm": 0.0,
+                "images": [{"file": name, "leds": [{"position_mm": [float(v) for v in led],
+                                                    "intensity": [intensity] * 3}]}
+                           for name, led in zip(names, leds)]}
+    write_text_atomic(out / "rig.json", json.dumps(manifest, indent=1) + "\n")
+    size_mm = [(w - 1) * pitch_mm, (h - 1) * pitch_mm]
+    write_text_atomic(out / "session.yaml", (
+        "# A synthetic painted panel rendered by capture_pipeline.synthetic\n"
+        f"painting: {{title: Synthetic panel (seed {seed}), size_mm: [{size_mm[0]:g}, "
+        f"{size_mm[1]:g}], support: {support}, ior: {ior}}}\n"
+        "rig: rig.json\n"
+        "photometric_stereo: {method: near}\n"
+        "integration: {method: lsq}\n"))
+    truth = out / "truth"
+    write_map(truth, "albedo", albedo, pitch_mm=pitch_mm)
+    write_map(truth, "normal", _normals_of(relief, pitch_mm), pitch_mm=pitch_mm)
+    write_map(truth, "depth", relief, units="mm", pitch_mm=pitch_mm)
+    write_map(truth, "roughness", np.full((h, w), alpha), pitch_mm=pitch_mm)
+    write_map(truth, "mask", np.ones((h, w), bool), pitch_mm=pitch_mm)
+    return {"frames": len(names), "size_px": [w, h], "size_mm": size_mm,
+            "pitch_mm": pitch_mm, "relief_mm": float(np.ptp(relief)), "alpha": alpha,
+            "ior": ior, "session": str(out / "session.yaml"), "truth": str(truth)}

@@ -1,0 +1,103 @@
+"""The whole chain on a synthetic painted panel rendered with Mitsuba: frames -> `capture run`
+-> the asset hung in the camerino -> rendered by day and by candlelight, against the panel's
+own maps taken through the same asset and scene (`capture_pipeline.synthetic`)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from lightsim.cli import main
+
+
+@pytest.fixture(scope="module")
+def chain(tmp_path_factory):
+    """A matte (Lambertian) panel: photometric stereo's albedo is then the reflectance itself,
+    so the captured and the true asset can be compared through the renderer."""
+    from capture_pipeline.synthetic import render_capture_session
+
+    folder = tmp_path_factory.mktemp("chain")
+    facts = render_capture_session(folder / "session", size_px=(72, 96), alpha=0.0, seed=3)
+    assert main(["capture", "run", facts["session"], "--out", str(folder / "run")]) == 0
+    return folder, facts
+
+
+def _angles(a, b):
+    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=2), -1, 1)))
+
+
+def test_capture_run_recovers_the_panel(chain):
+    """Against the maps the frames were rendered from: normals 0.7 deg mean (measured 0.58),
+    relief within 3 % RMS of its range (measured 0.0117 of 0.461 mm, 2.5 %), albedo within
+    6 % (measured 2 to 4 % low)."""
+    from capture_pipeline.maps import read_map
+
+    folder, facts = chain
+    run, truth = folder / "run", folder / "session" / "truth"
+    mask, _ = read_map(run / "ps", "mask")
+    inner = mask.copy()
+    inner[:2], inner[-2:], inner[:, :2], inner[:, -2:] = False, False, False, False
+    normals = _angles(read_map(run / "ps", "normal")[0], read_map(truth, "normal")[0])
+    assert normals[inner].mean() < 0.7
+    depth, meta = read_map(run / "integration", "depth")
+    true_depth, _ = read_map(truth, "depth")
+    assert meta["units"] == "mm"
+    error = (depth - depth[inner].mean()) - (true_depth - true_depth[inner].mean())
+    assert np.sqrt(np.mean(error[inner] ** 2)) < 0.03 * np.ptp(true_depth)
+    albedo, true_albedo = read_map(run / "ps", "albedo")[0], read_map(truth, "albedo")[0]
+    ratio = np.median(albedo[inner] / true_albedo[inner], axis=0)
+    np.testing.assert_allclose(ratio, 1.0, atol=0.06)
+    print(f"chain: normals {normals[inner].mean():.3f} deg, relief RMS "
+          f"{np.sqrt(np.mean(error[inner] ** 2)):.4f} mm of {np.ptp(true_depth):.3f}, albedo "
+          f"ratio {ratio}")
+
+
+def _lab(xyz, white_y):
+    import colour
+
+    white = colour.CCS_ILLUMINANTS["CIE 1931 2 Degree Standard Observer"]["D65"]
+    return colour.XYZ_to_Lab(xyz / white_y, white)
+
+
+@pytest.mark.parametrize("lighting", ["day", "night_candles"])
+def test_the_captured_painting_in_the_camerino_looks_like_the_true_one(chain, tmp_path,
+                                                                      lighting):
+    """The captured asset and the asset made from the true maps, hung in Alfonso's frame and
+    rendered from the painting camera (64 spp, the same seed): CIEDE2000 between the two
+    renders' 6 x 6 pixel block means over the painting, mean below 1.5 (measured 0.93 by day,
+    0.35 by candlelight; two renders of the true asset with different seeds differ by 1.93 and
+    0.65: Monte Carlo noise, not the capture, sets that floor)."""
+    from capture_pipeline.asset.painting import write_painting_asset
+    from capture_pipeline.colour.ciede2000 import delta_E_CIE2000
+    from lightsim.render import RenderSettings, render_channels
+
+    folder, facts = chain
+    scene_dir = tmp_path / "scene"
+    (scene_dir / "assets").mkdir(parents=True)
+    write_painting_asset(folder / "session" / "truth", scene_dir / "assets" / "truth", "wood",
+                         facts["size_mm"])
+    import shutil
+
+    shutil.copytree(folder / "run" / "asset", scene_dir / "assets" / "captured")
+    images = {}
+    for name in ("truth", "captured"):
+        scene = scene_dir / f"{name}.usda"
+        assert main(["scene", "build", "--out", str(scene), "--asset",
+                     f"Alfonso=./assets/{name}/painting.usda"]) == 0
+        channels, _ = render_channels(scene, {"lighting": lighting},
+                                      "/Camerino/Cameras/PaintingDetail",
+                                      RenderSettings(spp=64, pass_spp=64, resolution=(96, 64),
+                                                     seed=1), vision=False)
+        images[name] = channels[..., :3].astype(np.float64)
+    # the painting: 984 x 735 mm in a view 1.31 m wide: its middle, in 4 x 8 blocks
+    crop = (slice(20, 44), slice(24, 72))
+
+    def blocks(image):
+        return image[crop].reshape(4, 6, 8, 6, 3).mean(axis=(1, 3))
+
+    white = np.percentile(images["truth"][..., 1][crop], 99)
+    difference = delta_E_CIE2000(_lab(blocks(images["truth"]), white),
+                                 _lab(blocks(images["captured"]), white))
+    print(f"{lighting}: CIEDE2000 of block means, mean {difference.mean():.2f}, max "
+          f"{difference.max():.2f}")
+    assert difference.mean() < 1.5
