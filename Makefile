@@ -5,10 +5,11 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.lightsim-installed
+TEST_TOOLS := $(VENV)/.lightsim-test-tools
 DEMO_OUT ?= out/demo
 # Each view renders until its view noise reaches DEMO_NOISE or DEMO_BUDGET runs out.
 DEMO_NOISE ?= 4%
-DEMO_BUDGET ?= 80s
+DEMO_BUDGET ?= 65s
 DEMO_RESOLUTION ?= 360x240
 # The visitor's view from the room's corner: portrait, window, sun on the floor, candles.
 DEMO_CAMERA ?= /Camerino/Cameras/Room
@@ -22,10 +23,15 @@ $(STAMP): pyproject.toml .ci/bootstrap-system
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test]"
+	@touch $(STAMP)
+
+# What only the tests need: the Khronos glTF validator (npm) and Blender (the bpy wheel, in its
+# own venv) open the painting assets as other clients would.
+$(TEST_TOOLS): $(STAMP)
 	npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@2.0.0-dev.3.10
 	@test -x $(VENV)/blender/bin/python || $(PYTHON) -m venv $(VENV)/blender
 	$(VENV)/blender/bin/python -m pip install --quiet bpy==4.2.23
-	@touch $(STAMP)
+	@touch $(TEST_TOOLS)
 
 demo: bootstrap
 	$(BIN)/lightsim doctor
@@ -42,10 +48,23 @@ demo: bootstrap
 	$(BIN)/lightsim compare $(DEMO_OUT)/camerino__lighting-day.exr \
 		$(DEMO_OUT)/camerino__lighting-night_candles.exr --labels day night_candles \
 		--out $(DEMO_OUT) --force
+	# The capture chain: a synthetic panel's photographs to the painting on the wall.
+	$(BIN)/lightsim capture synthesize --out $(DEMO_OUT)/capture/session --force
+	$(BIN)/lightsim capture run $(DEMO_OUT)/capture/session/session.yaml \
+		--out $(DEMO_OUT)/capture/scene/assets/panel
+	$(BIN)/lightsim scene build --out $(DEMO_OUT)/capture/scene/camerino_panel.usda \
+		--asset Alfonso=./assets/panel/asset/painting.usda
+	$(BIN)/lightsim render $(DEMO_OUT)/capture/scene/camerino_panel.usda --out $(DEMO_OUT) \
+		--variant lighting=night_candles --camera /Camerino/Cameras/PaintingDetail \
+		--time-budget 20s --resolution 240x160 --force
+	$(BIN)/lightsim tonemap $(DEMO_OUT)/camerino_panel__lighting-night_candles.exr \
+		--out $(DEMO_OUT)/visitor_panel_night_candles.png
 	@echo "demo outputs in $(DEMO_OUT)/:" && ls -1 $(DEMO_OUT)
-	@echo "open $(DEMO_OUT)/index.html to compare day and night as a visitor saw them"
+	@echo "open $(DEMO_OUT)/index.html to compare day and night as a visitor saw them;"
+	@echo "$(DEMO_OUT)/capture/scene/assets/panel/preview/sheet.png and"
+	@echo "$(DEMO_OUT)/visitor_panel_night_candles.png show a captured panel in Alfonso's frame"
 
-test: bootstrap
+test: bootstrap $(TEST_TOOLS)
 	$(BIN)/python -m pytest -q
 
 benchmark: bootstrap
