@@ -551,3 +551,34 @@ def test_blender_shows_the_asset_the_right_way_up(tmp_path, kind):
     inner = (slice(3, -3), slice(3, -3))                 # the silhouette's edge pixels aside
     assert np.abs(front - albedo)[inner].mean() < 1.0
     assert np.abs(front[::-1] - albedo)[inner].mean() > 20.0
+
+
+@pytest.mark.parametrize("extra, said", [
+    (["--size-mm", "nan", "10"], "positive, finite"), (["--size-mm", "inf", "10"], "finite"),
+    (["--ior", "-1"], "refractive index"), (["--panel-mm", "0"], "--panel-mm"),
+    (["--decimate", "nan"], "--decimate")])
+def test_asset_refuses_impossible_numbers(tmp_path, capsys, extra, said):
+    width, height = _maps(tmp_path / "maps")
+    args = ["capture", "asset", str(tmp_path / "maps"), "--support", "canvas", "--out",
+            str(tmp_path / "asset"), "--size-mm", str(width), str(height)]
+    assert main(args + extra) == 2
+    assert said in capsys.readouterr().err
+    assert not (tmp_path / "asset").exists()
+
+
+def test_asset_refuses_nan_albedo(tmp_path, capsys):
+    from capture_pipeline.maps import write_map
+
+    width, height = _maps(tmp_path / "maps")
+    albedo = np.full((48, 60, 3), 0.5)
+    albedo[3, 4] = np.nan
+    (tmp_path / "maps" / "albedo.png").unlink()
+    write_map(tmp_path / "maps", "albedo", albedo)
+    import OpenEXR      # write_map writes NaN as 0: put the NaN in by hand, as a foreign tool
+
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    OpenEXR.File(header, {c: albedo[..., k].astype(np.float32) for k, c in enumerate("RGB")}
+                 ).write(str(tmp_path / "maps" / "albedo.exr"))
+    assert main(["capture", "asset", str(tmp_path / "maps"), "--support", "canvas", "--out",
+                 str(tmp_path / "asset"), "--size-mm", str(width), str(height)]) == 2
+    assert "1 pixels of the albedo map are NaN" in capsys.readouterr().err

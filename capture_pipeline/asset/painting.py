@@ -245,8 +245,15 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
     if support not in IOR_BY_SUPPORT:
         raise AssetInputError(f"--support {support!r}: choose one of {sorted(IOR_BY_SUPPORT)}")
     width_mm, height_mm = (float(v) for v in size_mm)
-    if width_mm <= 0 or height_mm <= 0:
-        raise AssetInputError("--size-mm must be two positive lengths")
+    if not all(np.isfinite(v) and v > 0 for v in (width_mm, height_mm)):
+        raise AssetInputError(f"--size-mm {width_mm:g} {height_mm:g}: give two positive, "
+                              "finite lengths in mm")
+    if ior is not None and not (np.isfinite(ior) and ior >= 1.0):
+        raise AssetInputError(f"--ior {ior:g}: a varnish's refractive index is finite and at "
+                              "least 1 (1.55 oil on wood, 1.45 oil on canvas)")
+    for name, value in (("--step", step), ("--panel-mm", panel_mm), ("--decimate", decimate)):
+        if value is not None and not (np.isfinite(value) and value > 0):
+            raise AssetInputError(f"{name} {value:g}: must be positive")
     out = Path(out_dir)
     if (out / "painting.usda").exists() and not force:
         raise FileExistsError(f"{out / 'painting.usda'} exists; pass --force to overwrite")
@@ -272,6 +279,12 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
                        "(%.3g mm): spikes from bad normals? They are kept in the mesh",
                        maps_dir, relief["relief_outliers"], relief["relief_p99_mm"])
     inside = maps["mask"] if "mask" in maps else np.ones((h, w), bool)
+    for name in ("albedo", "roughness"):      # non-finite normals are counted and made flat
+        values = maps[name][inside]
+        bad = int(np.count_nonzero(~np.isfinite(values.reshape(len(values), -1)).all(axis=1)))
+        if bad:
+            raise AssetInputError(f"{maps_dir}: {bad} pixels of the {name} map are NaN or "
+                                  "infinite inside the mask; mask them out or fill them")
     above_1 = float(np.mean(maps["albedo"][inside] > 1.0))
     if above_1 > 0.01:
         LOGGER.warning("%s: %.0f %% of the albedo is above 1 (a reflectance cannot be): the "
