@@ -370,7 +370,7 @@ def test_capture_ps_near_writes_the_lobe_maps(tmp_path):
     """``capture ps RIG.json --method near`` on the varnished patch (GGX 0.3, ior 1.55) writes
     roughness.exr and specular.exr; roughness within 20 % from the estimated normals (measured
     0.274 after removing the fitted highlights and re-estimating; 0.231 without) and normals
-    within 1 deg (measured 0.27, max 1.9)."""
+    within 1 deg (measured 0.30, max 1.75)."""
     from capture_pipeline.integration.io import read_normals
     from lightsim.exr import read_render_exr
 

@@ -1,5 +1,5 @@
 """Photometric stereo by bands of rows under a memory budget, with resume
-(capture_pipeline.ps.tiled), against the in-memory route on the same data."""
+(capture_pipeline.ps.tiled), against one band (all the frames at once) on the same data."""
 
 import json
 
@@ -17,15 +17,15 @@ DATA_MARK = pytest.mark.data(DATA)
 @DATA_MARK
 @pytest.mark.parametrize("method", ["ls", "robust"])
 def test_tiled_route_equals_the_in_memory_route_on_the_diligent_ball(tmp_path, method):
-    """48 real frames solved in 16-row bands under a 400 MB budget give the in-memory
-    normals (to float32 storage) and its angular error (4.15 / 2.08 deg)."""
+    """48 real frames solved in 16-row bands under a 400 MB budget give the one-band normals
+    (to float32 storage) and its angular error (4.15 / 2.08 deg)."""
     whole, bands = tmp_path / "whole", tmp_path / "bands"
     assert main(["capture", "ps", str(DATA), "--out", str(whole), "--method", method]) == 0
     assert main(["capture", "ps", str(DATA), "--out", str(bands), "--method", method,
                  "--memory", "400MB"]) == 0
     report = json.loads((bands / "report.json").read_text())
-    assert report["route"] == "tiled" and report["band_rows"] == 16 and report["bands"] == 32
-    assert json.loads((whole / "report.json").read_text())["route"] == "in memory"
+    assert report["route"] == "bands" and report["band_rows"] == 16 and report["bands"] == 32
+    assert json.loads((whole / "report.json").read_text())["bands"] == 1
     a, b = read_normals(whole / "normal.exr"), read_normals(bands / "normal.exr")
     mask = np.isfinite(a).all(axis=2)
     assert np.array_equal(mask, np.isfinite(b).all(axis=2))
@@ -69,7 +69,7 @@ def test_an_interrupted_tiled_run_resumes_from_its_finished_bands(tmp_path):
 
 def test_tiled_nearby_leds_and_flat_frames_on_a_rendered_capture(tmp_path):
     """The rendered 32-LED capture in 16-row bands: the nearby model (plane prior, one pass)
-    stays under 1 deg (measured 0.27, as in memory) and the distant-light route with
+    stays under 1 deg (measured 0.27, as in one band) and the distant-light route with
     radiometric flat frames matches the in-memory one."""
     images, leds, px, py, pixel_size, truth = _rendered_nearby_capture()
     directions = leds / np.linalg.norm(leds, axis=1, keepdims=True)
@@ -79,7 +79,7 @@ def test_tiled_nearby_leds_and_flat_frames_on_a_rendered_capture(tmp_path):
     assert main(["capture", "ps", str(tmp_path / "paint" / "rig.json"), "--out",
                  str(tmp_path / "near"), "--method", "near", *budget]) == 0
     report = json.loads((tmp_path / "near" / "report.json").read_text())
-    assert report["route"] == "tiled" and report["bands"] >= 2
+    assert report["route"] == "bands" and report["bands"] >= 2
     normals = read_normals(tmp_path / "near" / "normal.exr")
     error = np.degrees(np.arccos(np.clip(np.sum(normals * truth, 2), -1, 1))).mean()
     assert error <= 1.0
@@ -89,8 +89,14 @@ def test_tiled_nearby_leds_and_flat_frames_on_a_rendered_capture(tmp_path):
                      "--method", "ls", *flat, *extra]) == 0
     np.testing.assert_allclose(read_normals(tmp_path / "bands" / "normal.exr"),
                                read_normals(tmp_path / "whole" / "normal.exr"), atol=1e-5)
-    assert main(["capture", "ps", str(tmp_path / "paint" / "rig.json"), "--out",
-                 str(tmp_path / "x"), "--method", "near", *flat, *budget]) == 2
+    # the nearby model with the flat frames as its gain, in bands as in one
+    for route, extra in (("near_whole", []), ("near_bands", budget)):
+        assert main(["capture", "ps", str(tmp_path / "paint" / "rig.json"), "--out",
+                     str(tmp_path / route), "--method", "near", *flat, *extra]) == 0
+        normals = read_normals(tmp_path / route / "normal.exr")
+        assert np.degrees(np.arccos(np.clip(np.sum(normals * truth, 2), -1, 1))).mean() <= 1.0
+    np.testing.assert_allclose(read_normals(tmp_path / "near_bands" / "normal.exr"),
+                               read_normals(tmp_path / "near_whole" / "normal.exr"), atol=2e-3)
 
 
 @DATA_MARK
@@ -124,7 +130,7 @@ def test_tiled_near_route_fits_the_specular_lobe(tmp_path, split):
     assert main(["capture", "ps", str(tmp_path / "paint" / "rig.json"), "--out", str(out),
                  "--method", "near", "--memory", "270MB", *materials]) == 0
     report = json.loads((out / "report.json").read_text())
-    assert report["route"] == "tiled" and report["bands"] >= 2
+    assert report["route"] == "bands" and report["bands"] >= 2
     lobe = report["specular_lobe"]
     roughness = read_render_exr(out / "roughness.exr")[0]["Y"]
     assert read_render_exr(out / "specular.exr")[0]["Y"].max() > 0

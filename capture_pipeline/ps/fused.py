@@ -147,7 +147,7 @@ def nearby_plane_fused(images: np.ndarray, positions_mm: np.ndarray, pixel_x_mm:
     the same tiny ridge).
 
     With (k, H, W, C) colour images and ``channel_intensities`` (n, C), the normals come from
-    the channels' mean (as the in-memory route's grey images), and the same kernel returns
+    the channels' mean (the nearby solver's grey images), and the same kernel returns
     ``(normals, albedo (H, W, C), residual (H, W), shadowed (H, W), reflection (H, W))``: the
     least-squares albedo per channel under each channel's irradiance vectors, the RMS
     re-rendering residual over images and channels, the count of observations with

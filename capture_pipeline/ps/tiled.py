@@ -1,20 +1,22 @@
-"""Photometric stereo of frames too large for memory: bands of rows, a memory budget, resume.
+"""Photometric stereo by bands of rows: a memory budget, resume, one route for every size.
 
 Thirty-two 100-megapixel RGB frames are ~19.5 GB as 16-bit pixels, ~80 GB as float64: they are
 never held whole. Every frame is streamed top to bottom through libvips (sequential access, so
 a PNG or TIFF is decoded once, band by band) and each band of rows is solved with the same
-per-pixel estimators as the in-memory route:
+per-pixel estimators (one band when the frames fit the budget):
 
 * ``ls`` and ``robust`` (distant lights), with radiometric flat-field correction (the flat
   frames' means over the whole frame are measured in a first streaming pass) or the
   systematic-normal (bias) correction, both per pixel;
 * ``near`` (nearby LEDs) with the plane prior, i.e. the first iteration of
-  :func:`capture_pipeline.ps.nearby.estimate_nearby` (surface refinement by integration needs
-  the whole map and stays with the in-memory route), and the specular lobe: a regular sample
+  :func:`capture_pipeline.ps.nearby.estimate_nearby` (refining the surface by integration
+  made it slower and no better: see :mod:`.io`), flat frames as a gain on the LED model
+  (radiometric; the gain's means over the field measured in a first streaming pass) or as the
+  flat target's normal bias, and the specular lobe: a regular sample
   of pixels (every ``stride``-th row and column, about ``LOBE_SAMPLES`` in all) is kept from
   each band with its observations, normal and albedo; after the last band one GGX lobe per
-  material is fitted to the sample, alternating three times with the sample's normals as the
-  in-memory route does (:func:`capture_pipeline.ps.materials.fit_lobe_per_material`); every
+  material is fitted to the sample, alternating three times with the sample's normals
+  (:func:`capture_pipeline.ps.materials.fit_lobe_per_material`); every
   pixel takes its material's lobe (nearest cluster centre of its albedo), and a second pass
   over the frames removes each pixel's fitted highlight and solves again: normals and albedo
   without highlights, ``roughness.exr``, ``materials.png`` and ``specular.exr`` (observed minus
@@ -27,8 +29,8 @@ report names the backend.
 Finished bands are saved in ``OUT/.tiles/`` (one ``.npz`` each, written atomically) with the
 run's parameters; a rerun with the same parameters solves only the missing bands (of either
 pass), so an interrupted 30-minute job loses at most one band. When every band is done the
-maps are assembled (float32, 28 bytes per pixel; 33 for ``near``) and written as by the
-in-memory route, and the ``.tiles`` folder is removed.
+maps are assembled (float32, 28 bytes per pixel; 33 for ``near``) and written through the map
+contract, and the ``.tiles`` folder is removed.
 
 The band height is the largest multiple of 16 rows that keeps the estimated working set — eight
 float64 values per image, channel and pixel of the band, plus the assembled maps — inside the
@@ -47,7 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BAND_ALIGN", "BYTES_PER_SAMPLE", "parse_memory", "band_rows", "needs_tiles",
+__all__ = ["BAND_ALIGN", "BYTES_PER_SAMPLE", "parse_memory", "band_rows",
            "run_tiled", "LOBE_SAMPLES", "sample_stride"]
 
 BYTES_PER_SAMPLE = 8 * 8
@@ -108,12 +110,6 @@ def band_rows(budget: int, k: int, width: int, height: int, flats: bool = False,
                          f"{width}x{height}: give at least "
                          f"{(fixed + BAND_ALIGN * per_row) / 2**30:.2f} GiB")
     return int(min(rows, height))
-
-
-def needs_tiles(budget: int, k: int, width: int, height: int, flats: bool = False) -> bool:
-    """Whether the in-memory route (all frames at once) would exceed the budget."""
-    whole = _BASELINE_BYTES + BYTES_PER_SAMPLE * k * 3 * width * height * (2 if flats else 1)
-    return whole > budget
 
 
 LOBE_SAMPLES = 40000
@@ -189,9 +185,45 @@ def _flat_means(folder: Path, names, size, progress) -> np.ndarray:
     return (total / (w * h))[:, None, None, :]
 
 
+def _near_flat_gain(source: dict, flats: np.ndarray, rows: slice) -> np.ndarray:
+    """(k, rows, W, 3) the LED model's irradiance on the painting plane over the flat frames':
+    what the nearby model leaves out (vignetting, the LEDs' patterns), per pixel."""
+    from capture_pipeline.ps.manifest import nearby_geometry
+    from capture_pipeline.ps.nearby import irradiance_vectors
+
+    w, h = source["size"]
+    nearby = nearby_geometry(source["layout"], h, w, rows)
+    shape = flats.shape[1:3]
+    plane = np.stack([np.broadcast_to(nearby["pixel_x_mm"], shape),
+                      np.broadcast_to(nearby["pixel_y_mm"], shape),
+                      np.full(shape, float(nearby["plane_z_mm"]))], axis=2)
+    modelled = np.stack([irradiance_vectors(plane, nearby["positions_mm"], nearby["owner"],
+                                            len(flats), nearby["directions"],
+                                            nearby["anisotropy"], nearby["rgb"][:, c])[..., 2]
+                         for c in range(3)], axis=-1)
+    return modelled / np.maximum(flats, 1e-12)
+
+
+def _near_gain_means(source: dict, folder: Path, names, progress) -> np.ndarray:
+    """(k, 1, 1, 3) mean over the whole field of :func:`_near_flat_gain` (one streaming pass):
+    the gain is normalised by it, so the LED model keeps the intensities' scale."""
+    frames = _Frames(folder, names)
+    w, h = source["size"]
+    if frames.size != (w, h):
+        raise ValueError(f"{frames.paths[0].parent}: flat frames are {frames.size[0]}x"
+                         f"{frames.size[1]}, the images {w}x{h}")
+    total = np.zeros((len(frames.paths), 3))
+    for top in range(0, h, 16 * BAND_ALIGN):
+        count = min(16 * BAND_ALIGN, h - top)
+        total += _near_flat_gain(source, frames.band(top, count),
+                                 slice(top, top + count)).sum(axis=(1, 2))
+        progress()
+    return (total / (w * h))[:, None, None, :]
+
+
 def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat_means,
                 sample: bool = True):
-    """Normals, albedo and residual of one band with the in-memory route's estimators; for
+    """Normals, albedo and residual of one band with the solver's estimator; for
     ``near`` also its reflection map and, with ``sample``, its share of the lobe sample."""
     from capture_pipeline.ps import estimate_normals, fused
     from capture_pipeline.ps.flatfield import rotate_by_bias
@@ -203,7 +235,12 @@ def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat
         w, h = source["size"]
         nearby = nearby_geometry(source["layout"], h, w, rows)
         geometry = dict(directions=nearby["directions"], anisotropy=nearby["anisotropy"])
-        if fused.available():
+        if flats is not None and flat_mode == "radiometric":
+            # the LED model keeps the inverse-square and anisotropy falloff; the flat frames
+            # correct what it leaves out (``flat_means`` holds the gain's means here)
+            images = images * _near_flat_gain(source, flats, rows) / flat_means
+        bias = flats is not None and flat_mode == "bias"
+        if fused.available() and not bias:
             # Normals, albedo, residual, shadow counts and reflection from one kernel.
             normals, albedo, residual, shadowed, reflection = fused.nearby_plane_fused(
                 images, nearby["positions_mm"], nearby["pixel_x_mm"], nearby["pixel_y_mm"],
@@ -218,7 +255,17 @@ def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat
             nearby["pixel_y_mm"], nearby["pixel_size_mm"], nearby["plane_z_mm"],
             intensities=nearby["rgb"].mean(axis=1), mask=mask, owner=nearby["owner"],
             iterations=1, **geometry)
-        points = np.stack([nearby["pixel_x_mm"], nearby["pixel_y_mm"], height], axis=2)
+        if bias:        # the flat target's normals on the plane: the systematic error field
+            flat_normals, _, _ = estimate_nearby(
+                flats.mean(axis=3), nearby["positions_mm"], nearby["pixel_x_mm"],
+                nearby["pixel_y_mm"], nearby["pixel_size_mm"], nearby["plane_z_mm"],
+                intensities=nearby["rgb"].mean(axis=1), owner=nearby["owner"], iterations=1,
+                **geometry)
+            normals = np.where(mask[..., None], rotate_by_bias(np.nan_to_num(normals),
+                                                               np.nan_to_num(flat_normals)),
+                               np.nan)
+        points = np.stack([np.broadcast_to(nearby["pixel_x_mm"], height.shape),
+                           np.broadcast_to(nearby["pixel_y_mm"], height.shape), height], axis=2)
         vectors = np.stack([irradiance_vectors(points, nearby["positions_mm"], nearby["owner"],
                                                len(images), intensities=nearby["rgb"][:, c],
                                                **geometry) for c in range(3)])
@@ -341,6 +388,7 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
     from rich.progress import Progress
 
     from capture_pipeline.imageio import read_mask
+    from capture_pipeline.ps.flatfield import check_flat_frames
     from capture_pipeline.ps.io import layout_pitch_mm, write_ps_maps
     from lightsim.atomic import write_text_atomic
 
@@ -351,9 +399,6 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
     source = {**source, "size": (w, h), "stride": sample_stride(w, h)}
     flat_names = None
     if flat is not None:
-        if method == "near":
-            raise ValueError("flat frames with --method near need the whole map (the LED "
-                             "model's gain is normalised over it): raise --memory")
         flat_names = (Path(flat) / "filenames.txt").read_text().split() \
             if (Path(flat) / "filenames.txt").is_file() else None
         if flat_names is None or len(flat_names) != k:
@@ -384,8 +429,11 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
         flat_means = None
         if flat is not None and flat_mode == "radiometric":
             task = bar.add_task("flat-frame means", total=len(range(0, h, 16 * BAND_ALIGN)))
-            flat_means = _flat_means(Path(flat), flat_names, (w, h),
-                                     lambda: bar.advance(task))
+            measure = (lambda: _near_gain_means(source, Path(flat), flat_names,
+                                                lambda: bar.advance(task))) \
+                if method == "near" else (lambda: _flat_means(Path(flat), flat_names, (w, h),
+                                                             lambda: bar.advance(task)))
+            flat_means = measure()
 
         def run_pass(prefix: str, label: str, solve) -> None:
             task = bar.add_task(f"{label}: {len(tops)} bands of {rows} rows", total=len(tops))
@@ -403,6 +451,8 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
 
         def first(top: int, count: int) -> dict:
             flats = None if flat_frames is None else flat_frames.band(top, count)
+            if flats is not None:
+                check_flat_frames(flats)
             return _solve_band(source, frames.band(top, count), flats, mask[top:top + count],
                                slice(top, top + count), method, flat_mode, flat_means)
 
@@ -420,13 +470,19 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
             del maps                     # the first pass's albedo and residual are replaced
             alpha_map, specular_map = cluster_alpha[labels], cluster_specular[labels]
             again = _Frames(source["folder"], source["names"])   # PNGs decode top to bottom
+            again_flats = None if flat is None else _Frames(flat, flat_names)
 
             def second(top: int, count: int) -> dict:
                 band = slice(top, top + count)
                 images = again.band(top, count)
                 highlight = _band_highlight(source, lambertian[band], alpha_map[band],
                                             specular_map[band], band, ior)
-                result = _solve_band(source, images - highlight[..., None], None, mask[band],
+                flats = None if again_flats is None else again_flats.band(top, count)
+                if flats is not None and flat_mode == "radiometric":
+                    # the lobe was fitted to the corrected frames: correct, then remove it
+                    images = images * _near_flat_gain(source, flats, band) / flat_means
+                    flats = None
+                result = _solve_band(source, images - highlight[..., None], flats, mask[band],
                                      band, method, flat_mode, None, sample=False)
                 result["reflection"] += np.where(mask[band], highlight.mean(axis=0), 0.0)
                 result["saturated"] = 0       # counted on the frames in the first pass
@@ -447,7 +503,7 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
     shadowed, saturated = maps["shadowed"], maps["saturated"]
     resumed = counts["resumed"]
     report = {"dataset": str(source.get("path", source["folder"])), "method": method,
-              "route": "tiled", "images": k, "backend": _backend(method),
+              "route": "bands", "images": k, "backend": _backend(method),
               "flat_field": None if flat is None else {"frames": str(flat), "mode": flat_mode},
               "specular_lobe": lobe,
               "memory_budget_gib": round(budget / 2**30, 3), "band_rows": rows,
@@ -466,7 +522,7 @@ def _fit_lobe_on_sample(layout: dict, samples: dict, albedo, mask, ior: float,
                         materials: int) -> tuple[dict, np.ndarray]:
     """The report's lobe entry and the (H, W) uint8 material labels (0-based).
 
-    Like the in-memory route, the fit alternates with the normals (highlights bias the
+    The fit alternates with the normals (highlights bias the
     Lambertian ones): the fitted highlights are removed from the sample's observations and its
     normals re-solved, ``LOBE_ALTERNATIONS`` times, on the sample alone."""
     from capture_pipeline.ps.io import LOBE_ALTERNATIONS
