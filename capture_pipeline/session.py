@@ -11,7 +11,9 @@ A session file (YAML or JSON; paths relative to it) names the painting and its c
     asset: {step: 1, decimate: null, panel_mm: null}
 
 and the stages (:data:`STAGES`) run in order, each into its own folder of ``DIR`` with its
-``report.json``: ``ps`` (photometric stereo), ``integration`` (depth), ``asset`` (USD and
+``report.json``: ``colour`` (when the session has ``colour: {chart: chart.tiff, corners:
+[[x, y] x 4], transfer: linear}``: a profile from the chart, the frames through it into linear
+sRGB), ``ps`` (photometric stereo), ``integration`` (depth), ``asset`` (USD and
 glTF), ``preview`` (a sheet of albedo, normals, shaded relief and the asset's thumbnail). The
 maps pass between them through :mod:`capture_pipeline.maps`.
 
@@ -31,10 +33,12 @@ import shutil
 import time
 from pathlib import Path
 
+import numpy as np
+
 __all__ = ["STAGES", "StageError", "read_session", "run_session"]
 
-SESSION_KEYS = {"painting", "rig", "dataset", "flat", "photometric_stereo", "integration",
-                "asset"}
+SESSION_KEYS = {"painting", "rig", "dataset", "flat", "colour", "photometric_stereo",
+                "integration", "asset"}
 
 
 class StageError(ValueError):
@@ -82,10 +86,18 @@ def read_session(path) -> dict:
         _fail(path, f"painting.support must be one of {sorted(IOR_BY_SUPPORT)}")
     if ("rig" in session) == ("dataset" in session):
         _fail(path, "give one of 'rig' (a rig manifest) or 'dataset' (a DiLiGenT folder)")
-    for key in ("photometric_stereo", "integration", "asset"):
+    for key in ("colour", "photometric_stereo", "integration", "asset"):
         if not isinstance(session.get(key, {}), dict):
             _fail(path, f"'{key}' must be a mapping of options")
     resolved = dict(session, painting={**painting, "size_mm": size})
+    if "colour" in session:
+        if "rig" not in session or "chart" not in session["colour"]:
+            _fail(path, "a colour stage needs 'rig' (its frames) and colour.chart (a "
+                        "ColorChecker Classic shot with the same camera)")
+        chart = (path.parent / str(session["colour"]["chart"])).resolve()
+        if not chart.is_file():
+            _fail(path, f"colour.chart: {chart} does not exist")
+        resolved["colour"] = {**session["colour"], "chart": str(chart)}
     for key in ("rig", "dataset", "flat"):
         if session.get(key) is not None:
             target = (path.parent / str(session[key])).resolve()
@@ -126,7 +138,75 @@ def _capture_inputs(session: dict) -> list:
             files.append(str(layout["mask_path"]))
     else:
         files = [session["dataset"]]
+    files += [session["colour"]["chart"]] if "colour" in session else []
     return files + ([session["flat"]] if session.get("flat") else [])
+
+
+def _stage_colour(session, folder: Path, progress: bool) -> dict:
+    """The chart to a profile (:func:`capture_pipeline.colour.calibrate.calibrate_chart`), and
+    every frame of the rig through it into linear sRGB: 16-bit PNGs scaled by one factor for
+    all frames, with a copy of the manifest whose LED intensities carry that factor and the
+    profile's gain on the chart's white patch, so photometric stereo's albedo keeps its scale."""
+    from capture_pipeline.colour.apply import _to_space
+    from capture_pipeline.colour.calibrate import calibrate_chart
+    from capture_pipeline.colour.chart import sample_chart
+    from capture_pipeline.colour.characterisation import apply_profile
+    from capture_pipeline.colour.images import read_linear
+    from capture_pipeline.imageio import write_png
+    from capture_pipeline.ps.manifest import manifest_layout
+    from lightsim.atomic import write_text_atomic
+
+    if session.get("flat"):
+        raise ValueError("a colour stage with flat frames is not supported yet: correct the "
+                         "flat frames with `capture colour apply` and give them uncorrected")
+    options = session["colour"]
+    transfer = options.get("transfer", "linear")      # a rig's frames are linear by contract
+    corners = None if options.get("corners") is None else np.asarray(options["corners"], float)
+    report = calibrate_chart(options["chart"], folder / "profile.json", folder, corners,
+                             transfer=transfer)
+    profile = json.loads((folder / "profile.json").read_text())
+    chart, _, _ = read_linear(options["chart"], "half", transfer)
+    white_raw = sample_chart(chart, np.asarray(report["corners"]))[0][18]
+    white_srgb = _to_space(apply_profile(white_raw[None], profile), "srgb")[0][0]
+    gain = float(white_srgb.mean() / white_raw.mean())
+
+    layout = manifest_layout(session["rig"])
+    frames = [Path(layout["folder"]) / name for name in layout["names"]]
+
+    def corrected(path):
+        raw, _, _ = read_linear(path, "full", transfer)
+        return _to_space(apply_profile(raw, profile), "srgb")[0]
+
+    brightest = max(float(corrected(path).max()) for path in frames)   # a first pass
+    scale = 1.0 / max(brightest, 1e-12)
+    (folder / "frames").mkdir(parents=True, exist_ok=True)
+    for path in frames:
+        pixels = np.clip(corrected(path) * scale, 0.0, 1.0)
+        write_png(folder / "frames" / f"{path.stem}.png",
+                  np.round(pixels * 65535).astype(np.uint16))
+    manifest = json.loads(json.dumps(_read_manifest_file(session["rig"])))
+    factor = gain * scale
+    for entry in manifest["images"]:
+        entry["file"] = f"frames/{Path(entry['file']).stem}.png"
+        for led in entry["leds"]:
+            led["intensity"] = [v * factor for v in led.get("intensity", [1.0, 1.0, 1.0])]
+    if manifest.get("mask"):
+        manifest["mask"] = str(Path(session["rig"]).parent / manifest["mask"])
+    write_text_atomic(folder / "rig.json", json.dumps(manifest, indent=1) + "\n")
+    summary = {"chart": options["chart"], "profile": str(folder / "profile.json"),
+               "model": profile["model"], "chart_delta_e2000": report["delta_e2000"][profile["model"]],
+               "frames": len(frames), "space": "linear sRGB (D65, Bradford from D50)",
+               "white_patch_gain": gain, "frame_scale": scale,
+               "led_intensity_factor": factor}
+    write_text_atomic(folder / "colour.json", json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _read_manifest_file(path) -> dict:
+    import yaml
+
+    text = Path(path).read_text()
+    return json.loads(text) if Path(path).suffix.lower() == ".json" else yaml.safe_load(text)
 
 
 def _stage_ps(session, folder: Path, progress: bool) -> dict:
@@ -137,8 +217,10 @@ def _stage_ps(session, folder: Path, progress: bool) -> dict:
     support = session["painting"]["support"]
     from capture_pipeline.asset.painting import IOR_BY_SUPPORT
 
+    dataset = (str(folder.parent / "colour" / "rig.json") if "colour" in session
+               else session.get("rig") or session["dataset"])
     return run_photometric_stereo(
-        session.get("rig") or session["dataset"], folder, options["method"], force=False,
+        dataset, folder, options["method"], force=False,
         flat=session.get("flat"), flat_mode=options.get("flat_mode", "radiometric"),
         ior=float(options.get("ior", session["painting"].get("ior", IOR_BY_SUPPORT[support]))),
         memory=options.get("memory", "6GB"), progress=progress,
@@ -192,13 +274,14 @@ def _stage_preview(session, folder: Path, progress: bool) -> dict:
                          session["painting"].get("title") or Path(session["path"]).stem)
 
 
-STAGES = {"ps": _stage_ps, "integration": _stage_integration, "asset": _stage_asset,
-          "preview": _stage_preview}
+STAGES = {"colour": _stage_colour, "ps": _stage_ps, "integration": _stage_integration,
+          "asset": _stage_asset, "preview": _stage_preview}
 """Stage name -> runner(session, folder, progress) returning the stage's report, in order."""
 
 
 def _parameters(session: dict, name: str) -> dict:
-    return {"ps": {k: session.get(k) for k in ("photometric_stereo", "flat")}
+    return {"colour": session.get("colour"),
+            "ps": {k: session.get(k) for k in ("photometric_stereo", "flat")}
             | {"support": session["painting"]["support"], "ior": session["painting"].get("ior")},
             "integration": session.get("integration", {}),
             "asset": {"asset": session.get("asset", {}), "painting": session["painting"]},
@@ -228,6 +311,8 @@ def run_session(session_path, out_dir, force: bool = False, progress: bool = Fal
     upstream = _inputs_digest(_capture_inputs(session))
     summary = {"session": session["path"], "painting": session["painting"], "stages": {}}
     for name, runner in STAGES.items():
+        if name == "colour" and "colour" not in session:
+            continue
         folder = out / name
         key = hashlib.sha256(json.dumps([name, _parameters(session, name), upstream],
                                         sort_keys=True, default=str).encode()).hexdigest()
@@ -255,7 +340,8 @@ def run_session(session_path, out_dir, force: bool = False, progress: bool = Fal
         if on_stage is not None:
             on_stage(name, status, seconds)
         upstream = key
-    reports = {name: json.loads((out / name / "report.json").read_text()) for name in STAGES}
+    reports = {name: json.loads((out / name / "report.json").read_text())
+               for name in summary["stages"]}
     summary["figures"] = {
         "pixels": reports["ps"]["pixels"], "mean_residual": reports["ps"]["mean_residual"],
         "depth_units": reports["integration"]["depth_units"],

@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["PIGMENTS", "painted_panel", "render_capture_session", "rig_leds"]
+__all__ = ["CAMERA_CROSSTALK", "PIGMENTS", "chart_image", "painted_panel",
+           "render_capture_session", "rig_leds"]
 
 PIGMENTS = {
     "lead white": (0.80, 0.78, 0.72), "vermilion": (0.55, 0.08, 0.05),
@@ -67,6 +68,41 @@ def painted_panel(height: int, width: int, pitch_mm: float, strokes: int = 60, s
     return albedo, relief
 
 
+CAMERA_CROSSTALK = np.array([[0.80, 0.15, 0.05], [0.10, 0.78, 0.12], [0.04, 0.18, 0.78]])
+"""A camera's raw RGB from linear sRGB (rows: raw R, G, B): the spectral overlap of a real
+sensor's filters, to be undone by the colour stage (an assumption, not a measured camera)."""
+
+CHART_PATCH_PX = 24
+
+
+def chart_image(crosstalk: np.ndarray, exposure: float = 0.9) -> tuple[np.ndarray, list]:
+    """((H, W, 3) raw linear RGB of a ColorChecker Classic under D50-balanced light, its four
+    outer corners TL, TR, BR, BL in pixels): the BabelColor Average patches (the reference
+    ``capture colour calibrate`` uses) in linear sRGB, seen through ``crosstalk``, white near
+    ``exposure`` of full scale."""
+    import colour
+
+    from capture_pipeline.colour.simulation import reference_xyz
+
+    srgb = colour.RGB_COLOURSPACES["sRGB"]
+    patches = colour.XYZ_to_RGB(reference_xyz(), srgb, illuminant=np.array([0.3457, 0.3585]),
+                                chromatic_adaptation_transform="Bradford",
+                                apply_cctf_encoding=False)
+    raw = np.clip(patches, 0, None) @ crosstalk.T
+    raw *= exposure / raw[18].max()
+    p, gap, border = CHART_PATCH_PX, CHART_PATCH_PX // 4, CHART_PATCH_PX
+    width, height = 6 * p + 7 * gap, 4 * p + 5 * gap
+    image = np.full((height + 2 * border, width + 2 * border, 3), 0.02)
+    image[border:border + height, border:border + width] = 0.01      # the chart's black card
+    for index, value in enumerate(raw):
+        row, column = divmod(index, 6)
+        top, left = border + gap + row * (p + gap), border + gap + column * (p + gap)
+        image[top:top + p, left:left + p] = value
+    corners = [[border, border], [border + width, border], [border + width, border + height],
+               [border, border + height]]
+    return image, corners
+
+
 def _normals_of(relief: np.ndarray, pitch_mm: float) -> np.ndarray:
     """(H, W, 3) unit normals of a height field (rows run down: +y is up the panel)."""
     dzdx = np.gradient(relief, axis=1) / pitch_mm
@@ -107,7 +143,8 @@ def _panel_mesh(mi, relief, pitch_mm, albedo, alpha, ior):
 
 def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha: float = 0.25,
                            ior: float = 1.55, noise: float = 0.002, spp: int = 16,
-                           seed: int = 0, support: str = "wood", progress=None) -> dict:
+                           seed: int = 0, support: str = "wood", progress=None,
+                           crosstalk: np.ndarray | None = None) -> dict:
     """Render the panel's frames, rig manifest, session file and truth maps into ``out``.
 
     Parameters
@@ -120,6 +157,10 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
         Read noise, as a fraction of the brightest pixel (photon noise follows the signal).
     progress : callable, optional
         ``progress(frame_index)`` after each frame.
+    crosstalk : (3, 3) array, optional
+        A camera's raw RGB from linear sRGB (e.g. :data:`CAMERA_CROSSTALK`): the frames are
+        written in it, with ``chart.png``, a ColorChecker shot by the same camera, and the
+        session gets a colour stage that calibrates it.
 
     Returns
     -------
@@ -155,6 +196,8 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
         if progress is not None:
             progress(k)
     frames = np.array(frames)
+    if crosstalk is not None:
+        frames = frames @ np.asarray(crosstalk, float).T
     brightest = float(frames.max())
     rng = np.random.default_rng(seed + 1)
     electrons = 20000.0                        # full well: photon noise 0.7 % at the top
@@ -175,11 +218,19 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
                            for name, led in zip(names, leds)]}
     write_text_atomic(out / "rig.json", json.dumps(manifest, indent=1) + "\n")
     size_mm = [(w - 1) * pitch_mm, (h - 1) * pitch_mm]
+    colour_stage = ""
+    if crosstalk is not None:
+        chart, corners = chart_image(np.asarray(crosstalk, float))
+        with atomic_path(out / "chart.png", suffix=".png") as tmp:
+            cv2.imwrite(str(tmp), np.round(np.clip(chart, 0, 1)[..., ::-1] * 65535
+                                           ).astype(np.uint16))
+        colour_stage = (f"colour: {{chart: chart.png, corners: {json.dumps(corners)}, "
+                        "transfer: linear}\n")
     write_text_atomic(out / "session.yaml", (
         "# A synthetic painted panel rendered by capture_pipeline.synthetic\n"
         f"painting: {{title: Synthetic panel (seed {seed}), size_mm: [{size_mm[0]:g}, "
         f"{size_mm[1]:g}], support: {support}, ior: {ior}}}\n"
-        "rig: rig.json\n"
+        "rig: rig.json\n" + colour_stage +
         "photometric_stereo: {method: near}\n"
         "integration: {method: lsq}\n"))
     truth = out / "truth"

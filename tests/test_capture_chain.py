@@ -101,3 +101,44 @@ def test_the_captured_painting_in_the_camerino_looks_like_the_true_one(chain, tm
     print(f"{lighting}: CIEDE2000 of block means, mean {difference.mean():.2f}, max "
           f"{difference.max():.2f}")
     assert difference.mean() < 1.5
+
+
+def test_the_colour_stage_undoes_the_cameras_crosstalk(tmp_path):
+    """Frames taken by a camera whose filters overlap (``CAMERA_CROSSTALK``) with a
+    ColorChecker shot by it: the session's colour stage profiles the chart (root-polynomial,
+    chart CIEDE2000 0.03 mean) and takes the frames to linear sRGB before photometric stereo.
+    The albedo's CIEDE2000 from the truth: median 0.98 with the stage, 3.58 without (means 2.2
+    and 4.6, the black strokes' noise in Lab included); its grey scale kept (2-4 % low)."""
+    import colour
+
+    from capture_pipeline.colour.ciede2000 import delta_E_CIE2000
+    from capture_pipeline.maps import read_map
+    from capture_pipeline.synthetic import CAMERA_CROSSTALK, render_capture_session
+
+    facts = render_capture_session(tmp_path / "session", size_px=(72, 96), alpha=0.0, seed=3,
+                                   crosstalk=CAMERA_CROSSTALK)
+    session = tmp_path / "session" / "session.yaml"
+    plain = session.with_name("no_colour.yaml")
+    plain.write_text("".join(line for line in session.read_text().splitlines(keepends=True)
+                             if not line.startswith("colour:")))
+    assert main(["capture", "run", str(session), "--out", str(tmp_path / "with")]) == 0
+    assert main(["capture", "run", str(plain), "--out", str(tmp_path / "without")]) == 0
+    chart = json.loads((tmp_path / "with" / "colour" / "colour.json").read_text())
+    assert chart["chart_delta_e2000"]["mean"] < 0.5
+    srgb = colour.RGB_COLOURSPACES["sRGB"]
+
+    def lab(rgb):
+        return colour.XYZ_to_Lab(colour.RGB_to_XYZ(rgb, srgb, apply_cctf_decoding=False),
+                                 srgb.whitepoint)
+
+    inner = (slice(2, -2), slice(2, -2))
+    truth = read_map(facts["truth"], "albedo")[0][inner]
+    errors = {}
+    for name in ("with", "without"):
+        albedo = read_map(tmp_path / name / "ps", "albedo")[0][inner]
+        errors[name] = np.median(delta_E_CIE2000(lab(truth), lab(albedo)))
+    ratio = np.median(read_map(tmp_path / "with" / "ps", "albedo")[0][inner] / truth,
+                      axis=(0, 1))
+    print(f"colour stage: albedo CIEDE2000 median {errors}, ratio {ratio}")
+    assert errors["with"] < 1.5 and errors["without"] > 2.5 * errors["with"]
+    np.testing.assert_allclose(ratio, 1.0, atol=0.06)

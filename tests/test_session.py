@@ -126,6 +126,9 @@ def test_capture_run_bad_input_names_the_stage_and_file_and_keeps_finished_stage
     (work / "typo.yaml").write_text(session.read_text() + "integraton: {method: dct}\n")
     assert main(["capture", "run", str(work / "typo.yaml"), "--out", str(out)]) == 2
     assert "unknown key(s) ['integraton']" in capsys.readouterr().err
+    (work / "no_chart.yaml").write_text(session.read_text() + "colour: {transfer: linear}\n")
+    assert main(["capture", "run", str(work / "no_chart.yaml"), "--out", str(out)]) == 2
+    assert "colour.chart" in capsys.readouterr().err
     # a frame that is not an image: photometric stereo names it
     (work / "rig" / "005.png").write_bytes(b"not a png")
     assert main(["capture", "run", str(session), "--out", str(out)]) == 2
