@@ -75,8 +75,9 @@ def test_foreign_files_are_read_with_assumed_units_except_depth(tmp_path):
 
 
 def test_photometric_stereo_writes_the_contract_with_the_rigs_pitch(tmp_path):
-    """A rig manifest's camera gives the maps their pitch; roughness is written for every
-    method (an assumed lobe, said so); integration then writes depth in mm by itself."""
+    """A rig manifest's camera gives the maps their pitch; roughness (an assumed lobe, said so)
+    and specular (observed minus Lambertian) are written for every method; integration then
+    writes depth in mm by itself."""
     from lightsim.cli import main
     from tests.test_ps import _rendered_nearby_capture, _write_rig
 
@@ -88,7 +89,7 @@ def test_photometric_stereo_writes_the_contract_with_the_rigs_pitch(tmp_path):
     report = json.loads((out / "report.json").read_text())
     assert report["maps"]["pixel_pitch_mm"] == pytest.approx(pixel_size)
     assert report["maps"]["roughness"].startswith("assumed")
-    for name in ("albedo", "normal", "mask", "residual", "roughness"):
+    for name in ("albedo", "normal", "mask", "residual", "roughness", "specular"):
         assert read_map(out, name)[1]["pixel_pitch_mm"] == pytest.approx(pixel_size)
     depth_dir = tmp_path / "depth"
     assert main(["capture", "integrate", str(out / "normal.exr"), "--mask",

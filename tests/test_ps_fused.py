@@ -44,20 +44,22 @@ def test_fused_nearby_equals_the_first_numpy_iteration(groups):
 
 @DATA_MARK
 def test_fused_residual_and_shadow_counts_equal_numpy():
-    """The kernel's RMS residual and shadowed-observation counts are those computed in numpy
-    from its own normals and albedo (DiLiGenT ball)."""
+    """The kernel's RMS residual, shadowed-observation counts and mean reflection are those
+    computed in numpy from its own normals and albedo (DiLiGenT ball)."""
     from capture_pipeline.ps.dataset import read_diligent
 
     data = read_diligent(DATA)
     images = data["images"].astype(np.float32)
-    normals, albedo, residual, shadowed = fused.woodham_fused(images, data["lights"],
-                                                              data["mask"], statistics=True)
+    normals, albedo, residual, shadowed, reflection = fused.woodham_fused(
+        images, data["lights"], data["mask"], statistics=True)
     mask = data["mask"] & np.isfinite(normals).all(axis=2)
     cosine = np.einsum("kj,hwj->khw", data["lights"], np.nan_to_num(normals))
     prediction = np.clip(cosine, 0, None)[..., None] * np.nan_to_num(albedo)[None]
     expected = np.sqrt(np.mean((prediction - images) ** 2, axis=(0, 3)))
     assert np.abs(residual[mask] - expected[mask]).max() < 1e-5 * images.max()
     np.testing.assert_array_equal(shadowed[mask], (cosine <= 0).sum(axis=0)[mask])
+    observed_minus_lambertian = np.mean(images - prediction, axis=(0, 3))
+    assert np.abs(reflection[mask] - observed_minus_lambertian[mask]).max() < 1e-5 * images.max()
 
 
 @pytest.mark.parametrize("groups", [False, True])

@@ -84,8 +84,9 @@ def woodham_fused(images: np.ndarray, lights: np.ndarray, mask=None,
                   statistics: bool = False):
     """((H, W, 3) normals, (H, W, C) albedo), float32, as
     :func:`.woodham.estimate_Woodham1980`, fused. With ``statistics``, also the (H, W) RMS
-    re-rendering residual over images and channels and the (H, W) count of shadowed
-    observations (n . l <= 0), from the same kernel."""
+    re-rendering residual over images and channels, the (H, W) count of shadowed
+    observations (n . l <= 0) and the (H, W) reflection (observed minus Lambertian, mean over
+    images and channels), from the same kernel."""
     import drjit as dr
 
     from capture_pipeline.ps.woodham import checked_inputs
@@ -116,7 +117,7 @@ def woodham_fused(images: np.ndarray, lights: np.ndarray, mask=None,
     albedo = [value * scale for value in numerator]
     outputs = [*normal, *albedo, length]
     if statistics:
-        squares, shadowed = Float(0.0), Float(0.0)
+        squares, shadowed, errors = Float(0.0), Float(0.0), Float(0.0)
         for j in range(k):
             cosine = (float(lights[j, 0]) * normal[0] + float(lights[j, 1]) * normal[1]
                       + float(lights[j, 2]) * normal[2])
@@ -125,7 +126,8 @@ def woodham_fused(images: np.ndarray, lights: np.ndarray, mask=None,
             for ch in range(c):
                 error = albedo[ch] * shading - observed[j][ch]
                 squares = squares + error * error
-        outputs += [dr.sqrt(squares * (1.0 / (k * c))), shadowed]
+                errors = errors + error
+        outputs += [dr.sqrt(squares * (1.0 / (k * c))), shadowed, -errors * (1.0 / (k * c))]
     dr.eval(outputs)
     arrays = [np.asarray(v).reshape(h, w) for v in outputs]
     normals, albedo = np.stack(arrays[:3], axis=2), np.stack(arrays[3:3 + c], axis=2)
@@ -134,7 +136,7 @@ def woodham_fused(images: np.ndarray, lights: np.ndarray, mask=None,
         valid &= np.asarray(mask, bool)
     result = (np.where(valid[..., None], normals, np.float32(np.nan)),
               np.where(valid[..., None], albedo, np.float32(np.nan)))
-    return result + (arrays[4 + c], arrays[5 + c]) if statistics else result
+    return result + (arrays[4 + c], arrays[5 + c], arrays[6 + c]) if statistics else result
 
 
 def nearby_plane_fused(images: np.ndarray, positions_mm: np.ndarray, pixel_x_mm: np.ndarray,

@@ -45,7 +45,8 @@ def write_ps_maps(out: Path, albedo, normals, mask, residual, pitch_mm, alpha=No
     """Write the stage's maps through the map contract; returns the report's ``maps`` entry.
 
     ``alpha`` (H, W) is the fitted GGX roughness (``DEFAULT_ALPHA`` when None), ``labels``
-    the 1-based material labels and ``specular`` the reflection map, where a lobe was fitted.
+    the 1-based material labels where a lobe was fitted, and ``specular`` the reflection map
+    (observed minus Lambertian, mean over the frames).
     """
     from capture_pipeline.maps import write_map
 

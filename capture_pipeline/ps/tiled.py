@@ -61,10 +61,11 @@ BAND_ALIGN = 16
 """Band heights are multiples of this many rows (libvips decodes PNG in 16-line strips and
 reads them strictly in order)."""
 
-_OUTPUT_BYTES_PER_PIXEL = 4 * 7 + 1
-"""Assembled maps: albedo (3) + normals (3) + residual (1) float32, and the mask."""
-_LOBE_BYTES_PER_PIXEL = 4 + 1
-"""``near`` adds the reflection map (float32) and the material labels (uint8); its second
+_OUTPUT_BYTES_PER_PIXEL = 4 * 8 + 1
+"""Assembled maps: albedo (3) + normals (3) + residual (1) + reflection (1) float32, and the
+mask."""
+_LOBE_BYTES_PER_PIXEL = 1
+"""``near`` adds the material labels (uint8); its second
 pass holds the first pass's normals with per-pixel roughness and specular albedo (22 bytes),
 never together with the assembled maps."""
 
@@ -280,11 +281,12 @@ def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat
             observed = divided * flat_means / flats     # the light intensities cancel
         if method == "ls" and fused.available() and not (flats is not None
                                                          and flat_mode == "bias"):
-            # Normals, albedo, residual and shadow counts from one kernel.
-            normals, albedo, residual, shadowed = fused.woodham_fused(
+            # Normals, albedo, residual, shadow counts and reflection from one kernel.
+            normals, albedo, residual, shadowed, reflection = fused.woodham_fused(
                 observed.astype(np.float32), source["lights"], mask, statistics=True)
-            return _band_result(normals, albedo, residual, int(shadowed[mask].sum()),
-                                images, mask)
+            return {**_band_result(normals, albedo, residual, int(shadowed[mask].sum()),
+                                   images, mask),
+                    "reflection": np.where(mask, reflection, 0.0).astype(np.float32)}
         if method == "ls" and fused.available():
             normals, albedo = fused.woodham_fused(observed.astype(np.float32),
                                                   source["lights"], mask)
@@ -316,6 +318,8 @@ def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat
     if method == "near":
         result.update(_lobe_sample(images, normals, albedo, reflection, mask, nearby, rows,
                                    source["stride"] if sample else 0))
+    else:
+        result["reflection"] = np.where(mask, reflection, 0.0).astype(np.float32)
     return result
 
 
@@ -499,7 +503,7 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
     written = write_ps_maps(out, albedo, normals, mask, residual, layout_pitch_mm(source),
                             None if lobe is None else cluster_alpha[labels],
                             None if lobe is None else labels + 1,
-                            None if lobe is None else maps["reflection"])
+                            maps.get("reflection"))
     shadowed, saturated = maps["shadowed"], maps["saturated"]
     resumed = counts["resumed"]
     report = {"dataset": str(source.get("path", source["folder"])), "method": method,
