@@ -25,9 +25,11 @@ $(STAMP): pyproject.toml .ci/bootstrap-system
 	$(BIN)/python -m pip install --quiet -e ".[test]"
 	@touch $(STAMP)
 
-# What only the tests need: the Khronos glTF validator (npm) and Blender (the bpy wheel, in its
-# own venv) open the painting assets as other clients would.
+# What only the tests need: pyvista (the preview's 3-D view, optional at run time), the Khronos
+# glTF validator (npm) and Blender (the bpy wheel, in its own venv), which open the painting
+# assets as other clients would.
 $(TEST_TOOLS): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e ".[test,preview]"
 	npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@2.0.0-dev.3.10
 	@test -x $(VENV)/blender/bin/python || $(PYTHON) -m venv $(VENV)/blender
 	$(VENV)/blender/bin/python -m pip install --quiet bpy==4.2.23

@@ -73,6 +73,8 @@ def test_capture_run_from_frames_to_asset_matches_the_rendered_surface(capture, 
     assert asset["relief_mm"] == pytest.approx(np.ptp(truth["relief_mm"]), rel=0.1)
     assert (out / "asset" / "painting.glb").is_file()
     assert (out / "preview" / "sheet.png").stat().st_size > 10_000
+    preview = json.loads((out / "preview" / "report.json").read_text())
+    assert preview["relief_3d"] == "pyvista" and len(preview["panels"]) == 5   # make test has it
     from pxr import Usd
 
     stage = Usd.Stage.Open(str(out / "asset" / "painting.usda"))
