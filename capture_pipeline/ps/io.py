@@ -5,7 +5,7 @@ One route for every solver (:data:`SOLVERS`): :mod:`.tiled` streams the frames b
 (:func:`write_ps_maps`) with one report schema. The in-memory route it replaced had the nearby
 solver refine the surface by integration and re-fit the lobe three times over the whole map:
 on a 512 x 384 synthetic panel it took 355 s and 2.4 GiB for 2.4 deg mean normal error, the
-bands 32 s and 0.42 GiB for 0.96 deg (``benchmarks/ps.py``).
+bands take 12 s and 0.42 GiB for 0.96 deg (the README's photometric-stereo section).
 """
 
 from __future__ import annotations

@@ -67,12 +67,13 @@ def assign_materials(albedo: np.ndarray, sample_albedo: np.ndarray,
 
 
 def fit_lobe_per_material(nearby: dict, images, normals, points, mask, ior: float, albedo,
-                          materials: int = 1) -> dict:
+                          materials: int = 1, start=None) -> dict:
     """A GGX lobe per material (k-means on the albedo), the (H, W) roughness and material maps
     and the (H, W) mean reflection map; ``alpha`` is the pixel-weighted mean roughness.
 
     ``images`` (k, H, W, C) are raw (the LED model carries the intensities), ``points``
-    (H, W, 3) the surface in mm, ``nearby`` the manifest's LED geometry with its ``view``."""
+    (H, W, 3) the surface in mm, ``nearby`` the manifest's LED geometry with its ``view``;
+    ``start`` the clusters' roughness of a previous fit, to search around."""
     from capture_pipeline.ps.nearby import light_field
     from capture_pipeline.ps.specular import fit_ggx_lobe
 
@@ -88,7 +89,8 @@ def fit_lobe_per_material(nearby: dict, images, normals, points, mask, ior: floa
         where = labels == label
         view = nearby["view"] if nearby["view"].ndim == 1 else nearby["view"][where]
         fit = fit_ggx_lobe(grey[:, where], normals[where], unit[:, where], factor[:, where],
-                           view=view, ior=ior, owner=nearby["owner"])
+                           view=view, ior=ior, owner=nearby["owner"],
+                           start=None if start is None else start[label])
         alpha_map[where] = fit["alpha"]
         reflection[where] = fit["reflection"].mean(axis=0)
         highlight[:, where] = fit["highlight"]

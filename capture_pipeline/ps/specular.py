@@ -102,7 +102,7 @@ def _fit_linear(observed, diffuse, specular):
 
 
 def fit_ggx_lobe(observed, normals, lights, factor, view=(0.0, 0.0, 1.0), ior: float = 1.55,
-                 bounds=(0.02, 1.0), owner=None):
+                 bounds=(0.02, 1.0), owner=None, start: float | None = None):
     """Fit one roughness and per-pixel diffuse and specular albedo to a cluster of pixels.
 
     Parameters
@@ -110,6 +110,8 @@ def fit_ggx_lobe(observed, normals, lights, factor, view=(0.0, 0.0, 1.0), ior: f
     observed : (k, P) observations of P pixels under k lights (linear, the units of E_k).
     normals : (P, 3); lights : (n, P, 3) unit directions to the n LEDs; factor : (n, P).
     owner : (n,) image index of each LED when several are lit together (default: one each).
+    start : a roughness to search around (within a factor 1.6) instead of the whole ``bounds``:
+        a later alternation of the fit with its normals, whose minimum moves little.
 
     Returns
     -------
@@ -135,9 +137,12 @@ def fit_ggx_lobe(observed, normals, lights, factor, view=(0.0, 0.0, 1.0), ior: f
         diffuse, specular = bases(alpha)
         return float(np.sum(_fit_linear(observed, diffuse, specular)[2]))
 
-    grid = np.geomspace(bounds[0], bounds[1], 24)
-    best = int(np.argmin([cost(alpha) for alpha in grid]))
-    low, high = grid[max(best - 1, 0)], grid[min(best + 1, len(grid) - 1)]
+    if start is None:
+        grid = np.geomspace(bounds[0], bounds[1], 24)
+        best = int(np.argmin([cost(alpha) for alpha in grid]))
+        low, high = grid[max(best - 1, 0)], grid[min(best + 1, len(grid) - 1)]
+    else:
+        low, high = max(bounds[0], start / 1.6), min(bounds[1], start * 1.6)
     alpha = float(minimize_scalar(cost, bounds=(low, high), method="bounded",
                                   options={"xatol": 1e-4}).x)
     diffuse, specular = bases(alpha)

@@ -547,9 +547,11 @@ def _fit_lobe_on_sample(layout: dict, samples: dict, albedo, mask, ior: float,
     normals = sample["sample_normals"][None].astype(np.float64)
     sample_albedo = sample["sample_albedo"][None].astype(np.float64)
     valid = np.ones((1, count), bool)
+    start = None
     for _ in range(LOBE_ALTERNATIONS):
         fit = fit_lobe_per_material(nearby, grey[..., None], normals, points, valid, ior,
-                                    sample_albedo, materials)
+                                    sample_albedo, materials, start)
+        start = [cluster["roughness"] for cluster in fit["clusters"]]
         normals = estimate_nearby(grey - fit["highlight"], layout["positions_mm"], x, y, 1.0,
                                   plane_z, directions=layout["directions"],
                                   anisotropy=layout["anisotropy"],
