@@ -65,6 +65,17 @@ MUTANTS = [
     ("oil-on-wood ior 1.55 -> 1.5", "capture_pipeline/asset/painting.py",
      '{"wood": 1.55, "canvas": 1.45}', '{"wood": 1.5, "canvas": 1.45}',
      ["tests/test_asset.py"]),
+    ("glTF v not flipped (the asset upside down)", "capture_pipeline/asset/gltf.py",
+     "uv = np.column_stack([st[:, 0], 1.0 - st[:, 1]])",
+     "uv = np.column_stack([st[:, 0], st[:, 1]])", ["tests/test_asset.py"]),
+    ("tangent-space bitangent reversed", "capture_pipeline/asset/tangent_space.py",
+     "frame_b = np.cross(frame_n, frame_t)", "frame_b = np.cross(frame_t, frame_n)",
+     ["tests/test_asset.py"]),
+    ("depth in pixels read as millimetres", "capture_pipeline/asset/painting.py",
+     'return depth * pitch, f"pixels x', 'return depth, f"pixels x', ["tests/test_asset.py"]),
+    ("normal map's pitch dropped by photometric stereo", "capture_pipeline/ps/io.py",
+     'write_map(out, "normal", normals, pitch_mm=pitch_mm)',
+     'write_map(out, "normal", normals)', ["tests/test_maps.py", "tests/test_session.py"]),
 ]
 """(name, file, exact original text, mutated text, tests of the area)."""
 

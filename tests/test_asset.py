@@ -299,9 +299,10 @@ def test_asset_with_panel_decimation_and_gigapixel_textures(tmp_path, monkeypatc
 def _gltf_validator_report(path) -> dict:
     """The Khronos glTF validator's report (the npm package ``make bootstrap`` installs)."""
     import subprocess
+    import sys
     from pathlib import Path
 
-    modules = Path(__file__).resolve().parents[1] / ".venv" / "node" / "node_modules"
+    modules = Path(sys.prefix) / "node" / "node_modules"       # beside the venv's packages
     assert (modules / "gltf-validator").is_dir(), "run `make bootstrap` (npm gltf-validator)"
     script = ("const v = require('gltf-validator'); const fs = require('fs');"
               "v.validateBytes(new Uint8Array(fs.readFileSync(process.argv[1])))"
@@ -531,11 +532,12 @@ def test_blender_shows_the_asset_the_right_way_up(tmp_path, kind):
     glTF and the USD asset; rendered from the front with the base colour unlit, each matches the
     albedo texture to 1/255 mean (measured 0.39 and 0.40), against 38/255 upside down."""
     import subprocess
+    import sys
     from pathlib import Path
 
     from PIL import Image
 
-    python = Path(__file__).resolve().parents[1] / ".venv" / "blender" / "bin" / "python"
+    python = Path(sys.prefix) / "blender" / "bin" / "python"    # the venv's own Blender
     assert python.is_file(), "run `make bootstrap` (Blender's bpy wheel in .venv/blender)"
     width, height = _maps(tmp_path / "maps", size=(60, 80))
     out = tmp_path / "asset"
