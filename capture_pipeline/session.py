@@ -147,13 +147,13 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
     every frame of the rig through it into linear sRGB: 16-bit PNGs scaled by one factor for
     all frames, with a copy of the manifest whose LED intensities carry that factor and the
     profile's gain on the chart's white patch, so photometric stereo's albedo keeps its scale."""
-    from capture_pipeline.colour.apply import _to_space
+    from capture_pipeline.colour.apply import to_space
     from capture_pipeline.colour.calibrate import calibrate_chart
     from capture_pipeline.colour.chart import sample_chart
     from capture_pipeline.colour.characterisation import apply_profile
     from capture_pipeline.colour.images import read_linear
     from capture_pipeline.imageio import write_png
-    from capture_pipeline.ps.manifest import manifest_layout
+    from capture_pipeline.ps.manifest import manifest_layout, read_manifest_file
     from lightsim.atomic import write_text_atomic
 
     if session.get("flat"):
@@ -167,7 +167,7 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
     profile = json.loads((folder / "profile.json").read_text())
     chart, _, _ = read_linear(options["chart"], "half", transfer)
     white_raw = sample_chart(chart, np.asarray(report["corners"]))[0][18]
-    white_srgb = _to_space(apply_profile(white_raw[None], profile), "srgb")[0][0]
+    white_srgb = to_space(apply_profile(white_raw[None], profile), "srgb")[0][0]
     gain = float(white_srgb.mean() / white_raw.mean())
 
     layout = manifest_layout(session["rig"])
@@ -175,7 +175,7 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
 
     def corrected(path):
         raw, _, _ = read_linear(path, "full", transfer)
-        return _to_space(apply_profile(raw, profile), "srgb")[0]
+        return to_space(apply_profile(raw, profile), "srgb")[0]
 
     brightest = max(float(corrected(path).max()) for path in frames)   # a first pass
     scale = 1.0 / max(brightest, 1e-12)
@@ -184,7 +184,7 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
         pixels = np.clip(corrected(path) * scale, 0.0, 1.0)
         write_png(folder / "frames" / f"{path.stem}.png",
                   np.round(pixels * 65535).astype(np.uint16))
-    manifest = json.loads(json.dumps(_read_manifest_file(session["rig"])))
+    manifest = read_manifest_file(session["rig"])
     factor = gain * scale
     for entry in manifest["images"]:
         entry["file"] = f"frames/{Path(entry['file']).stem}.png"
@@ -202,21 +202,13 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
     return summary
 
 
-def _read_manifest_file(path) -> dict:
-    import yaml
-
-    text = Path(path).read_text()
-    return json.loads(text) if Path(path).suffix.lower() == ".json" else yaml.safe_load(text)
-
-
 def _stage_ps(session, folder: Path, progress: bool) -> dict:
+    from capture_pipeline.asset.painting import IOR_BY_SUPPORT
     from capture_pipeline.ps.io import run_photometric_stereo
 
     options = {"method": "near" if "rig" in session else "robust",
                **session.get("photometric_stereo", {})}
     support = session["painting"]["support"]
-    from capture_pipeline.asset.painting import IOR_BY_SUPPORT
-
     dataset = (str(folder.parent / "colour" / "rig.json") if "colour" in session
                else session.get("rig") or session["dataset"])
     return run_photometric_stereo(
@@ -242,28 +234,11 @@ def _stage_asset(session, folder: Path, progress: bool) -> dict:
 
     options = session.get("asset", {})
     painting = session["painting"]
-    report = write_painting_asset(
+    return write_painting_asset(
         [folder.parent / "ps", folder.parent / "integration"], folder, painting["support"],
         painting["size_mm"], painting.get("ior"), int(options.get("step", 1)), True,
-        options.get("decimate"), options.get("panel_mm"), bool(options.get("tiff", False)))
-    if painting.get("title"):
-        _title_asset(folder / "painting.usda", str(painting["title"]))
-    return report
-
-
-def _title_asset(path: Path, title: str) -> None:
-    """Record the painting's title on the asset's root prim (``lightsim:title``)."""
-    from pxr import Sdf
-
-    from lightsim.atomic import atomic_path
-
-    layer = Sdf.Layer.FindOrOpen(str(path))
-    root = layer.GetPrimAtPath("/Painting")
-    attribute = Sdf.AttributeSpec(root, "lightsim:title", Sdf.ValueTypeNames.String)
-    attribute.default = title
-    text = layer.ExportToString()
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        options.get("decimate"), options.get("panel_mm"), bool(options.get("tiff", False)),
+        title=painting.get("title"))
 
 
 def _stage_preview(session, folder: Path, progress: bool) -> dict:

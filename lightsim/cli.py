@@ -332,7 +332,7 @@ def _cmd_capture_asset(args) -> int:
     with _input_errors():
         report = write_painting_asset(args.maps, args.out, args.support, args.size_mm,
                                       args.ior, args.step, args.force, args.decimate,
-                                      args.panel_mm, args.tiff)
+                                      args.panel_mm, args.tiff, args.title)
     print(f"{args.out}/painting.usda\n{args.out}/painting.glb\n{report['vertices']} vertices, "
           f"{report['triangles']} triangles, ior {report['ior']}")
     return 0
@@ -676,6 +676,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help="close the painting into a solid panel this thick (back, sides)")
     asset.add_argument("--tiff", action="store_true",
                        help="also write tiled pyramidal TIFFs (automatic above 16384 px)")
+    asset.add_argument("--title", help="the painting's title (lightsim:title on the asset)")
     asset.add_argument("--force", action="store_true")
     asset.set_defaults(func=_cmd_capture_asset)
 

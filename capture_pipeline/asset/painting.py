@@ -153,7 +153,7 @@ def _usd_mesh(stage, path: str, mesh, with_st: bool, normals=None):
 
 
 def _usd(out: Path, mesh, normals, size_mm, support: str, ior: float, thumbnail: str,
-         panel=None):
+         panel=None, title: str | None = None):
     from pxr import Kind, Sdf, Usd, UsdGeom, UsdShade
 
     from lightsim.atomic import atomic_path
@@ -171,6 +171,8 @@ def _usd(out: Path, mesh, normals, size_mm, support: str, ior: float, thumbnail:
     root.GetPrim().CreateAttribute("lightsim:support", Sdf.ValueTypeNames.Token).Set(support)
     root.GetPrim().CreateAttribute("lightsim:size_mm", Sdf.ValueTypeNames.Float2).Set(
         tuple(float(v) for v in size_mm))
+    if title:
+        root.GetPrim().CreateAttribute("lightsim:title", Sdf.ValueTypeNames.String).Set(title)
     canvas = _usd_mesh(stage, "/Painting/Canvas", mesh, with_st=True, normals=normals)
     material = UsdShade.Material.Define(stage, "/Painting/Looks/Paint")
     surface = UsdShade.Shader.Define(stage, "/Painting/Looks/Paint/PreviewSurface")
@@ -230,13 +232,15 @@ def _glb(out: Path, mesh, normals, textures: dict, ior: float, panel=None):
 
 def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | None = None,
                          step: int = 1, force: bool = False, decimate: float | None = None,
-                         panel_mm: float | None = None, tiff: bool = False) -> dict:
+                         panel_mm: float | None = None, tiff: bool = False,
+                         title: str | None = None) -> dict:
     """Write the USD and glTF painting asset; returns a report (also ``report.json``).
 
     ``decimate`` keeps that fraction of the grid's triangles (quadric error metrics, border
     kept); ``panel_mm`` closes the painting into a solid panel that thick (back and sides in a
     separate ``/Painting/Panel`` mesh with a wood material); ``tiff`` writes the tiled
-    pyramidal TIFFs even for maps that fit a GPU texture.
+    pyramidal TIFFs even for maps that fit a GPU texture; ``title`` goes on the root prim as
+    ``lightsim:title``.
     """
     from capture_pipeline.asset.tangent_space import bake_tangent_space, vertex_normals
     from capture_pipeline.mesh import decimate_Garland1997, grid_mesh, solid_panel
@@ -322,7 +326,8 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
     thumbnail = cv2.resize(textures["albedo"], (max(1, int(w * scale)), max(1, int(h * scale))),
                            interpolation=cv2.INTER_AREA)
     write_png(out / "thumbnail.png", thumbnail)
-    _usd(out, mesh, normals, (width_mm, height_mm), support, ior, "./thumbnail.png", panel)
+    _usd(out, mesh, normals, (width_mm, height_mm), support, ior, "./thumbnail.png", panel,
+         title)
     _glb(out, mesh, normals, textures, ior, panel)
     report = {"maps": [str(f) for f in folders], "support": support, "ior": ior,
               "size_mm": [width_mm, height_mm], "pixel_pitch_mm": pitch,

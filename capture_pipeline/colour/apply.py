@@ -16,14 +16,16 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SPACES", "FORMATS", "apply_to_images"]
+__all__ = ["SPACES", "FORMATS", "apply_to_images", "to_space"]
 
 SPACES = {"prophoto": "ProPhoto RGB", "rec2020": "ITU-R BT.2020", "srgb": "sRGB"}
 """Output space name -> colour-science colourspace (used linearly)."""
 FORMATS = ("exr", "tiff")
 
 
-def _to_space(xyz: np.ndarray, space: str) -> tuple[np.ndarray, tuple]:
+def to_space(xyz: np.ndarray, space: str) -> tuple[np.ndarray, tuple]:
+    """((..., 3) linear RGB in output space ``space`` (a key of ``SPACES``), its
+    chromaticities (primaries and white, 8 numbers)) of XYZ relative to D50."""
     import colour
 
     colourspace = colour.RGB_COLOURSPACES[SPACES[space]]
@@ -104,7 +106,7 @@ def apply_to_images(profile_path, images, out_dir, space: str = "prophoto",
                 warning = _check_camera(name, profile, camera_rgb, resolution)
                 camera_rgb = dark_flat(camera_rgb, dark_frame, flat_frame, (name, dark, flat))
                 xyz = apply_profile(camera_rgb, profile)
-                rgb, chromaticities = _to_space(xyz, space)
+                rgb, chromaticities = to_space(xyz, space)
                 target = out / f"{Path(name).stem}.{fmt}"
                 _write(target, rgb, chromaticities, fmt, {
                     "profile": str(profile_path), "model": profile["model"],

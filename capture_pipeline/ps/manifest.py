@@ -25,9 +25,21 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["MANIFEST_SUFFIXES", "manifest_layout", "nearby_geometry", "pixel_size_mm",
-           "read_manifest"]
+           "read_manifest", "read_manifest_file"]
 
 MANIFEST_SUFFIXES = (".json", ".yaml", ".yml")
+
+
+def read_manifest_file(path) -> dict:
+    """The manifest file (JSON or YAML) as written, without checks beyond readability."""
+    import yaml
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+        return json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+    except (OSError, json.JSONDecodeError, yaml.YAMLError) as error:
+        raise ValueError(f"{path}: not a readable rig manifest ({error})") from None
 
 
 def manifest_layout(path) -> dict:
@@ -35,14 +47,8 @@ def manifest_layout(path) -> dict:
     ``owner``, ``directions``, ``anisotropy``, ``rgb``), ``camera``, ``plane_z_mm``,
     ``intensities`` (k, 3: each image's summed LED intensity), distant-light ``lights`` and
     ``mask_path``."""
-    import yaml
-
     path = Path(path)
-    try:
-        text = path.read_text()
-        manifest = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (OSError, json.JSONDecodeError, yaml.YAMLError) as error:
-        raise ValueError(f"{path}: not a readable rig manifest ({error})") from None
+    manifest = read_manifest_file(path)
     if not isinstance(manifest, dict):
         raise ValueError(f"{path}: a rig manifest is a mapping with camera, plane_z_mm, images")
     for key in ("camera", "plane_z_mm", "images"):
