@@ -744,6 +744,11 @@ def main(argv: list[str] | None = None) -> int:
     except (SceneError, OutputExistsError) as error:
         print(f"lightsim: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except OSError as error:        # an --out that is a file, read-only, full, under /proc...
+        where = f"{error.filename}: " if error.filename else ""
+        print(f"lightsim: error: {where}{error.strerror or error}; choose another place to "
+              "read or write", file=sys.stderr)
+        return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":

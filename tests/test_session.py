@@ -136,3 +136,21 @@ def test_capture_run_bad_input_names_the_stage_and_file_and_keeps_finished_stage
     assert main(["capture", "run", str(session), "--out", str(out)]) == 2
     error = capsys.readouterr().err
     assert "stage ps:" in error and "005.png" in error
+
+
+@pytest.mark.parametrize("command", [
+    ["scene", "build", "--out", "{file}/camerino.usda"],
+    ["capture", "synthesize", "--out", "{file}/session"],
+    ["capture", "run", "{session}", "--out", "{file}/run"],
+])
+def test_an_out_that_is_a_file_is_a_clear_error(capture, tmp_path, capsys, command):
+    """Not a traceback: exit 2 with the path and what to do, nothing written beside it."""
+    folder, _ = capture
+    blocker = tmp_path / "a_file"
+    blocker.write_text("in the way")
+    args = [part.format(file=blocker, session=_session(folder, "blocked.yaml"))
+            for part in command]
+    assert main(args) == 2
+    error = capsys.readouterr().err
+    assert "lightsim: error:" in error and "a_file" in error and "Traceback" not in error
+    assert blocker.read_text() == "in the way"
