@@ -1,0 +1,91 @@
+"""Tile registration (capture_pipeline.mosaic) on tiles cut from a synthetic painted panel with
+known similarities, as a stand with a slightly rotating, refocusing camera would shoot them."""
+
+import numpy as np
+import pytest
+
+
+def _painting(seed=0):
+    """A 640 x 960 linear albedo: brush strokes over a ground, modulated by a paint texture
+    (Gaussian noise blurred at 1.5, 3 and 6 px, +-20 % in log): flat strokes alone give SIFT
+    too few keypoints (12-23 inliers a pair, 0.9 px corner errors, measured)."""
+    import cv2
+
+    from capture_pipeline.synthetic import painted_panel
+
+    albedo, _ = painted_panel(640, 960, 0.25, strokes=120, seed=seed)
+    rng = np.random.default_rng(seed)
+    texture = np.zeros((640, 960))
+    for sigma in (1.5, 3.0, 6.0):
+        noise = cv2.GaussianBlur(rng.standard_normal((640, 960)), (0, 0), sigma)
+        texture += noise / noise.std()
+    return albedo * np.exp(0.2 * texture / texture.std())[..., None]
+
+
+def _tiles(painting, rows=2, cols=3, size=(360, 480), seed=1):
+    """Tiles of ``size`` (H, W) with 50 % overlap; tile 0 exactly at its nominal place, the
+    others turned by up to 0.4 deg, scaled by up to 0.3 %, shifted by up to 6 px. Returns the
+    tiles, their nominal offsets and the true tile-to-mosaic similarities."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    h, w = size
+    tiles, offsets, truths = [], [], []
+    for r in range(rows):
+        for c in range(cols):
+            offset = np.array([c * w / 2, r * h / 2])
+            angle, scale = np.radians(rng.uniform(-0.4, 0.4)), 1 + rng.uniform(-0.003, 0.003)
+            shift = rng.uniform(-6, 6, 2)
+            if r == c == 0:
+                angle, scale, shift = 0.0, 1.0, np.zeros(2)
+            a, b = scale * np.cos(angle), scale * np.sin(angle)
+            truth = np.array([[a, -b, offset[0] + shift[0]], [b, a, offset[1] + shift[1]],
+                              [0, 0, 1]])
+            tile = cv2.warpAffine(painting.astype(np.float32), truth[:2], (w, h),
+                                  flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP)
+            tiles.append(tile)
+            offsets.append(offset)
+            truths.append(truth)
+    return tiles, np.array(offsets), np.array(truths)
+
+
+def _corner_error(transforms, truths, size):
+    h, w = size
+    corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float)
+    return max(float(np.max(np.linalg.norm((corners @ t.T - corners @ s.T)[:, :2], axis=1)))
+               for t, s in zip(transforms, truths))
+
+
+def test_six_tiles_are_registered_to_a_third_of_a_pixel():
+    """2 x 3 tiles of 360 x 480 px: every tile's corners within 0.35 px of the truth after the
+    global adjustment (tile 0 anchored; measured 0.21 px, inlier RMS 0.19 px, 85-241 inliers a
+    pair), against 7.5 px for the nominal offsets; along the top row the adjusted tile 2 is
+    closer than the pairwise transforms composed 0 -> 1 -> 2 (measured 0.18 against 0.24 px)."""
+    from capture_pipeline.mosaic import register_tiles
+
+    tiles, offsets, truths = _tiles(_painting())
+    result = register_tiles(tiles, offsets)
+    nominal = np.array([[[1, 0, x], [0, 1, y], [0, 0, 1]] for x, y in offsets], float)
+    error = _corner_error(result["transforms"], truths, tiles[0].shape[:2])
+    print(f"registration: corners {error:.3f} px, inlier RMS {result['rms_px']:.3f} px, "
+          f"inliers {[p['inliers'] for p in result['pairs']]}")
+    assert error < 0.35
+    assert _corner_error(nominal, truths, tiles[0].shape[:2]) > 4.0
+    # composing pairwise transforms along the top row (0 -> 1 -> 2) instead: tile 2 is off more
+    from capture_pipeline.mosaic import match_pair
+
+    chain = match_pair(tiles[0], tiles[1]).transform @ match_pair(tiles[1], tiles[2]).transform
+    chained = _corner_error([chain], truths[2:3], tiles[0].shape[:2])
+    adjusted = _corner_error(result["transforms"][2:3], truths[2:3], tiles[0].shape[:2])
+    print(f"tile 2: chained {chained:.3f} px, adjusted {adjusted:.3f} px")
+    assert adjusted < chained
+    assert result["rms_px"] < 0.5 and all(p["model"] == "similarity" for p in result["pairs"])
+
+
+def test_tiles_that_do_not_overlap_are_refused():
+    from capture_pipeline.mosaic import match_pair
+
+    painting = _painting()
+    rng = np.random.default_rng(3)
+    with pytest.raises(ValueError, match="do they overlap|inliers|consistent"):
+        match_pair(painting[:300, :400], rng.random((300, 400, 3)), 0, 1)
