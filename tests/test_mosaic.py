@@ -22,7 +22,7 @@ def _painting(seed=0):
     return albedo * np.exp(0.2 * texture / texture.std())[..., None]
 
 
-def _tiles(painting, rows=2, cols=3, size=(360, 480), seed=1):
+def _tiles(painting, rows=2, cols=3, size=(360, 480), seed=1, turn_deg=0.4):
     """Tiles of ``size`` (H, W) with 50 % overlap; tile 0 exactly at its nominal place, the
     others turned by up to 0.4 deg, scaled by up to 0.3 %, shifted by up to 6 px. Returns the
     tiles, their nominal offsets and the true tile-to-mosaic similarities."""
@@ -34,7 +34,8 @@ def _tiles(painting, rows=2, cols=3, size=(360, 480), seed=1):
     for r in range(rows):
         for c in range(cols):
             offset = np.array([c * w / 2, r * h / 2])
-            angle, scale = np.radians(rng.uniform(-0.4, 0.4)), 1 + rng.uniform(-0.003, 0.003)
+            angle = np.radians(rng.uniform(-turn_deg, turn_deg))
+            scale = 1 + rng.uniform(-0.003, 0.003)
             shift = rng.uniform(-6, 6, 2)
             if r == c == 0:
                 angle, scale, shift = 0.0, 1.0, np.zeros(2)
@@ -89,3 +90,55 @@ def test_tiles_that_do_not_overlap_are_refused():
     rng = np.random.default_rng(3)
     with pytest.raises(ValueError, match="do they overlap|inliers|consistent"):
         match_pair(painting[:300, :400], rng.random((300, 400, 3)), 0, 1)
+
+
+def test_maps_are_composed_by_their_meaning():
+    """Six tiles of albedo and normals of a panel leaning 17 deg, each tile turned by up to 3
+    deg, its exposure off by up to 6 % and its normals seen by its own turned camera:
+    registered on the albedo and composed, the mosaic's albedo is the panel's to 1 % (median;
+    measured 1.000) and its normals to 0.3 deg (measured 0.005); not turned with their tile,
+    the normals are off by 0.35 deg; the seams show no step (CIEDE2000 0.18-0.23, normals
+    0.004 deg; held below 0.5 and 0.3)."""
+    import cv2
+
+    from capture_pipeline.mosaic import compose_maps, register_tiles, rotate_normals
+    from capture_pipeline.synthetic import _normals_of, painted_panel
+
+    painting = _painting()
+    _, relief = painted_panel(640, 960, 0.25, strokes=120, seed=0)
+    x = np.arange(960) * 0.25
+    normals = _normals_of(relief + 0.3 * x[None, :], 0.25)   # a panel leaning 17 deg sideways
+    tiles, offsets, truths = _tiles(painting, turn_deg=3.0)
+    rng = np.random.default_rng(7)
+    maps = []
+    for k, (tile, truth) in enumerate(zip(tiles, truths)):
+        gain = 1.0 if k == 0 else 1 + rng.uniform(-0.06, 0.06, 3)
+        seen = cv2.warpAffine(normals.astype(np.float32), truth[:2], tile.shape[1::-1],
+                              flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP)
+        maps.append({"albedo": tile * gain,
+                     "normal": rotate_normals(seen, np.linalg.inv(truth))})
+    registered = register_tiles([m["albedo"] for m in maps], offsets)
+    mosaic = compose_maps(maps, registered["transforms"], painting.shape[:2])
+    inner = np.zeros(painting.shape[:2], bool)
+    inner[20:-20, 20:-20] = True
+    inner &= mosaic["mask"]
+    ratio = np.median(mosaic["albedo"][inner] / painting[inner], axis=0)
+    angle = np.degrees(np.arccos(np.clip(np.sum(mosaic["normal"][inner] * normals[inner],
+                                                axis=1), -1, 1)))
+    print(f"compose: albedo ratio {ratio}, normals {angle.mean():.3f} deg, seams "
+          f"{[(s['delta_e2000'], s['normal_angle_deg']) for s in mosaic['seams']]}")
+    np.testing.assert_allclose(ratio, 1.0, atol=0.01)
+    assert angle.mean() < 0.3
+    assert all(s["delta_e2000"] < 0.5 and s["normal_angle_deg"] < 0.3 for s in mosaic["seams"])
+    # the control: the same tiles' normals resampled but not turned with their tile
+    from capture_pipeline.mosaic import warp_tile
+
+    errors = []
+    for m, transform in zip(maps[1:], registered["transforms"][1:]):
+        moved = warp_tile(m["normal"], transform, painting.shape[:2])
+        here = np.isfinite(moved).all(axis=2) & inner
+        moved = moved[here] / np.linalg.norm(moved[here], axis=1, keepdims=True)
+        errors.append(np.degrees(np.arccos(np.clip(np.sum(moved * normals[here], axis=1),
+                                                   -1, 1))).mean())
+    print(f"normals not turned: {np.mean(errors):.3f} deg")
+    assert np.mean(errors) > 3 * angle.mean()
