@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["compose_maps", "exposure_gains", "rotate_normals", "warp_tile"]
+__all__ = ["compose_maps", "exposure_gains", "mosaic_depth", "rotate_normals", "warp_tile"]
 
 
 def warp_tile(values: np.ndarray, transform: np.ndarray, size, nearest: bool = False):
@@ -148,6 +148,15 @@ def compose_maps(tiles: list[dict], transforms: np.ndarray, size) -> dict:
             seams.append(entry)
     mosaic["seams"] = seams
     return mosaic
+
+
+def mosaic_depth(mosaic: dict, pitch_mm: float, method: str = "lsq") -> np.ndarray:
+    """(H, W) relief in mm re-integrated from the mosaic's normals over its mask (heights are
+    never mosaicked: each tile's integration has its own free constant and tilt)."""
+    from capture_pipeline.integration import integrate_normals
+
+    normals = np.where(mosaic["mask"][..., None], mosaic["normal"], np.nan)
+    return integrate_normals(normals, mosaic["mask"], method, pixel_size=pitch_mm)
 
 
 def _lab(rgb: np.ndarray) -> np.ndarray:
