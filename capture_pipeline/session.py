@@ -11,7 +11,9 @@ A session file (YAML or JSON; paths relative to it) names the painting and its c
     asset: {step: 1, decimate: null, panel_mm: null}
 
 and the stages (:data:`STAGES`) run in order, each into its own folder of ``DIR`` with its
-``report.json``: ``colour`` (when the session has ``colour: {chart: chart.tiff, corners:
+``report.json``: ``lights`` (with ``dataset: frames/`` and ``lights: {chrome_sphere: [images,
+one per frame], circle: [cx, cy, r]}``: the light directions from a mirror ball), ``colour``
+(when the session has ``colour: {chart: chart.tiff, corners:
 [[x, y] x 4], transfer: linear}``: a profile from the chart, the frames through it into linear
 sRGB), ``ps`` (photometric stereo), ``integration`` (depth), ``asset`` (USD and
 glTF), ``preview`` (a sheet of albedo, normals, shaded relief and the asset's thumbnail). The
@@ -37,8 +39,8 @@ import numpy as np
 
 __all__ = ["STAGES", "StageError", "read_session", "run_session"]
 
-SESSION_KEYS = {"painting", "rig", "dataset", "flat", "colour", "photometric_stereo",
-                "integration", "asset"}
+SESSION_KEYS = {"painting", "rig", "dataset", "lights", "flat", "colour",
+                "photometric_stereo", "integration", "asset"}
 
 
 class StageError(ValueError):
@@ -90,6 +92,17 @@ def read_session(path) -> dict:
         if not isinstance(session.get(key, {}), dict):
             _fail(path, f"'{key}' must be a mapping of options")
     resolved = dict(session, painting={**painting, "size_mm": size})
+    if "lights" in session:
+        lights = session["lights"]
+        if "dataset" not in session or not isinstance(lights, dict) or \
+                not lights.get("chrome_sphere"):
+            _fail(path, "'lights' needs 'dataset' (the frames, filenames.txt) and "
+                        "lights.chrome_sphere: the sphere's image under each light, in order")
+        spheres = [(path.parent / str(name)).resolve() for name in lights["chrome_sphere"]]
+        missing = [str(p) for p in spheres if not p.is_file()]
+        if missing:
+            _fail(path, f"lights.chrome_sphere: {missing[0]} does not exist")
+        resolved["lights"] = {**lights, "chrome_sphere": [str(p) for p in spheres]}
     if "colour" in session:
         if "rig" not in session or "chart" not in session["colour"]:
             _fail(path, "a colour stage needs 'rig' (its frames) and colour.chart (a "
@@ -139,6 +152,7 @@ def _capture_inputs(session: dict) -> list:
     else:
         files = [session["dataset"]]
     files += [session["colour"]["chart"]] if "colour" in session else []
+    files += session["lights"]["chrome_sphere"] if "lights" in session else []
     return files + ([session["flat"]] if session.get("flat") else [])
 
 
@@ -202,6 +216,49 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
     return summary
 
 
+def _stage_lights(session, folder: Path, progress: bool) -> dict:
+    """Light directions from a chrome sphere's images (:mod:`capture_pipeline.ps.chrome_sphere`)
+    for the session's frames: a DiLiGenT-layout folder (``filenames.txt`` naming the frames
+    where they are, ``light_directions.txt``, ``light_intensities.txt``, the mask if any)."""
+    from capture_pipeline.ps.chrome_sphere import (calibrate_lights, read_psbox_circle,
+                                                   read_sphere_images)
+    from lightsim.atomic import write_text_atomic
+
+    options, frames = session["lights"], Path(session["dataset"])
+    listing = frames / "filenames.txt"
+    if not listing.is_file():
+        raise ValueError(f"{listing}: the frames need a filenames.txt (one per light, in the "
+                         "chrome sphere's order)")
+    names = listing.read_text().split()
+    spheres = options["chrome_sphere"]
+    if len(names) != len(spheres):
+        raise ValueError(f"{listing}: {len(names)} frames, {len(spheres)} chrome-sphere images;"
+                         " one of each per light")
+    images = read_sphere_images(spheres)
+    if options.get("circle") is not None:
+        circle = [float(v) for v in options["circle"]]
+    else:
+        beside = Path(spheres[0]).with_name("circle_data.txt")
+        if not beside.is_file():
+            raise ValueError(f"{beside}: give lights.circle [cx, cy, r] (pixels, origin "
+                             "top-left) or put PSBox's circle_data.txt beside the images")
+        circle = list(read_psbox_circle(beside, images[0].shape[0]))
+    directions = calibrate_lights(images, (circle[0], circle[1]), circle[2])
+    intensity = np.broadcast_to(np.asarray(options.get("intensity", 1.0), float),
+                                (len(names), 3))
+    write_text_atomic(folder / "filenames.txt",
+                      "".join(f"{(frames / name).resolve()}\n" for name in names))
+    np.savetxt(folder / "light_directions.txt", directions)
+    np.savetxt(folder / "light_intensities.txt", intensity)
+    if (frames / "mask.png").is_file():
+        shutil.copyfile(frames / "mask.png", folder / "mask.png")
+    report = {"chrome_sphere": spheres, "circle": circle, "directions": directions.tolist(),
+              "frames": len(names), "method": "highlight centroid on a mirror ball, "
+              "orthographic view (Woodham 1980)"}
+    write_text_atomic(folder / "report.json", json.dumps(report, indent=2) + "\n")
+    return report
+
+
 def _stage_ps(session, folder: Path, progress: bool) -> dict:
     from capture_pipeline.asset.painting import IOR_BY_SUPPORT
     from capture_pipeline.ps.io import run_photometric_stereo
@@ -210,6 +267,7 @@ def _stage_ps(session, folder: Path, progress: bool) -> dict:
                **session.get("photometric_stereo", {})}
     support = session["painting"]["support"]
     dataset = (str(folder.parent / "colour" / "rig.json") if "colour" in session
+               else str(folder.parent / "lights") if "lights" in session
                else session.get("rig") or session["dataset"])
     return run_photometric_stereo(
         dataset, folder, options["method"], force=False,
@@ -249,13 +307,13 @@ def _stage_preview(session, folder: Path, progress: bool) -> dict:
                          session["painting"].get("title") or Path(session["path"]).stem)
 
 
-STAGES = {"colour": _stage_colour, "ps": _stage_ps, "integration": _stage_integration,
-          "asset": _stage_asset, "preview": _stage_preview}
+STAGES = {"colour": _stage_colour, "lights": _stage_lights, "ps": _stage_ps,
+          "integration": _stage_integration, "asset": _stage_asset, "preview": _stage_preview}
 """Stage name -> runner(session, folder, progress) returning the stage's report, in order."""
 
 
 def _parameters(session: dict, name: str) -> dict:
-    return {"colour": session.get("colour"),
+    return {"colour": session.get("colour"), "lights": session.get("lights"),
             "ps": {k: session.get(k) for k in ("photometric_stereo", "flat")}
             | {"support": session["painting"]["support"], "ior": session["painting"].get("ior")},
             "integration": session.get("integration", {}),
@@ -286,7 +344,7 @@ def run_session(session_path, out_dir, force: bool = False, progress: bool = Fal
     upstream = _inputs_digest(_capture_inputs(session))
     summary = {"session": session["path"], "painting": session["painting"], "stages": {}}
     for name, runner in STAGES.items():
-        if name == "colour" and "colour" not in session:
+        if name in ("colour", "lights") and name not in session:
             continue
         folder = out / name
         key = hashlib.sha256(json.dumps([name, _parameters(session, name), upstream],

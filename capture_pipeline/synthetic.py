@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CAMERA_CROSSTALK", "PIGMENTS", "chart_image", "painted_panel",
-           "render_capture_session", "rig_leds"]
+__all__ = ["CAMERA_CROSSTALK", "PIGMENTS", "chart_image", "distant_directions", "painted_panel",
+           "render_capture_session", "render_sphere_session", "rig_leds"]
 
 PIGMENTS = {
     "lead white": (0.80, 0.78, 0.72), "vermilion": (0.55, 0.08, 0.05),
@@ -242,3 +242,93 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
     return {"frames": len(names), "size_px": [w, h], "size_mm": size_mm,
             "pitch_mm": pitch_mm, "relief_mm": float(np.ptp(relief)), "alpha": alpha,
             "ior": ior, "session": str(out / "session.yaml"), "truth": str(truth)}
+
+
+def distant_directions(count: int = 12) -> np.ndarray:
+    """(count, 3) unit directions towards distant lights: two rings, at 35 and 60 degrees
+    elevation, a dome rig's layout."""
+    rings = [(35, count - count // 3), (60, count // 3)]
+    return np.array([[math.cos(math.radians(e)) * math.cos(2 * math.pi * (k + 0.5 * r) / n),
+                      math.cos(math.radians(e)) * math.sin(2 * math.pi * (k + 0.5 * r) / n),
+                      math.sin(math.radians(e))]
+                     for r, (e, n) in enumerate(rings) for k in range(n)])
+
+
+def render_sphere_session(out, size_px=(72, 96), pitch_mm: float = 0.5, lights: int = 12,
+                          seed: int = 0, support: str = "wood", sphere_px: int = 160) -> dict:
+    """A matte panel under distant lights (a dome), with a chrome sphere photographed under each
+    light instead of known directions: ``frames/`` (16-bit PNGs and ``filenames.txt``),
+    ``sphere/`` (the mirror ball, orthographic, the ball spanning 2 / 2.2 of the frame),
+    ``session.yaml`` (``dataset: frames``, ``lights: {chrome_sphere: ..., circle: ...}``) and
+    ``truth/`` with the directions in ``truth/light_directions.txt``."""
+    import cv2
+
+    from capture_pipeline.maps import write_map
+    from lightsim.atomic import atomic_path, write_text_atomic
+    from lightsim.mitsuba.variant import mitsuba
+
+    mi, _ = mitsuba()
+    out = Path(out)
+    h, w = size_px
+    albedo, relief = painted_panel(h, w, pitch_mm, strokes=max(8, h * w // 200), seed=seed)
+    mesh = _panel_mesh(mi, relief, pitch_mm, albedo, 0.0, 1.5)
+    directions = distant_directions(lights)
+    half_w = w * pitch_mm / 2000.0
+    panel_sensor = {"type": "orthographic",
+                    "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 1], target=[0, 0, 0],
+                                                               up=[0, 1, 0])
+                    @ mi.ScalarTransform4f().scale([half_w, half_w, 1]),
+                    "film": {"type": "hdrfilm", "width": w, "height": h, "pixel_format": "rgb",
+                             "rfilter": {"type": "box"}},
+                    "sampler": {"type": "independent", "sample_count": 16, "seed": seed}}
+    sphere_sensor = {"type": "orthographic",
+                     "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 5], target=[0, 0, 0],
+                                                                up=[0, 1, 0])
+                     @ mi.ScalarTransform4f().scale([1.1, 1.1, 1]),
+                     "film": {"type": "hdrfilm", "width": sphere_px, "height": sphere_px,
+                              "pixel_format": "rgb", "rfilter": {"type": "box"}},
+                     "sampler": {"type": "independent", "sample_count": 16}}
+    frames, spheres = [], []
+    for k, direction in enumerate(directions):
+        frames.append(np.array(mi.render(mi.load_dict({
+            "type": "scene", "integrator": {"type": "direct"}, "panel": mesh,
+            "sun": {"type": "directional", "direction": [float(-v) for v in direction],
+                    "irradiance": {"type": "rgb", "value": [1.0, 1.0, 1.0]}},
+            "sensor": panel_sensor}), seed=k), dtype=np.float64))
+        spheres.append(np.array(mi.render(mi.load_dict({
+            "type": "scene", "integrator": {"type": "path", "max_depth": 3},
+            "ball": {"type": "sphere", "radius": 1.0, "bsdf": {"type": "conductor"}},
+            "lamp": {"type": "sphere", "center": [float(c) for c in 60 * direction],
+                     "radius": 1.5, "emitter": {"type": "area", "radiance": 1.0}},
+            "sensor": sphere_sensor})), dtype=np.float64))
+    brightest = float(np.max(frames))
+    for folder, images, scale in (("frames", frames, brightest),
+                                  ("sphere", spheres, float(np.max(spheres)))):
+        (out / folder).mkdir(parents=True, exist_ok=True)
+        for k, image in enumerate(images):
+            with atomic_path(out / folder / f"{k:03d}.png", suffix=".png") as tmp:
+                cv2.imwrite(str(tmp), np.round(np.clip(image / scale, 0, 1)[..., ::-1]
+                                               * 65535).astype(np.uint16))
+    write_text_atomic(out / "frames" / "filenames.txt",
+                      "".join(f"{k:03d}.png\n" for k in range(len(frames))))
+    # a directional light's pixel is (rho / pi) E cos: the intensity that makes albedo rho
+    (out / "truth").mkdir(parents=True, exist_ok=True)
+    np.savetxt(out / "truth" / "light_directions.txt", directions)
+    centre, radius = (sphere_px - 1) / 2.0, sphere_px / 2.2
+    size_mm = [(w - 1) * pitch_mm, (h - 1) * pitch_mm]
+    names = ", ".join(f"sphere/{k:03d}.png" for k in range(len(spheres)))
+    write_text_atomic(out / "session.yaml", (
+        "# A matte synthetic panel under a dome of distant lights, calibrated by a chrome sphere\n"
+        f"painting: {{title: Synthetic panel (seed {seed}), size_mm: [{size_mm[0]:g}, "
+        f"{size_mm[1]:g}], support: {support}}}\n"
+        "dataset: frames\n"
+        f"lights: {{chrome_sphere: [{names}], circle: [{centre:g}, {centre:g}, {radius:g}], "
+        f"intensity: {1.0 / (math.pi * brightest):.9g}}}\n"
+        "photometric_stereo: {method: robust}\n"
+        "integration: {method: lsq}\n"))
+    truth = out / "truth"
+    write_map(truth, "albedo", albedo, pitch_mm=pitch_mm)
+    write_map(truth, "normal", _normals_of(relief, pitch_mm), pitch_mm=pitch_mm)
+    write_map(truth, "depth", relief, units="mm", pitch_mm=pitch_mm)
+    return {"frames": len(frames), "size_mm": size_mm, "session": str(out / "session.yaml"),
+            "truth": str(truth), "directions": directions}

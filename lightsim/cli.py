@@ -407,18 +407,12 @@ def _cmd_capture_calibrate_lights(args) -> int:
 
     import numpy as np
 
-    from capture_pipeline.ps.chrome_sphere import calibrate_lights, read_psbox_circle
+    from capture_pipeline.ps.chrome_sphere import (calibrate_lights, read_psbox_circle,
+                                                   read_sphere_images)
     from lightsim.atomic import write_text_atomic
 
-    images = []
-    import cv2
-
-    for name in args.images:
-        image = cv2.imread(name, cv2.IMREAD_UNCHANGED)
-        if image is None:
-            raise SceneError("not a readable image", file=name)
-        images.append(image[..., ::-1].astype(np.float64) if image.ndim == 3 else image)
     with _input_errors():
+        images = read_sphere_images(args.images)
         if args.circle:
             circle = args.circle
         else:

@@ -142,3 +142,28 @@ def test_the_colour_stage_undoes_the_cameras_crosstalk(tmp_path):
     print(f"colour stage: albedo CIEDE2000 median {errors}, ratio {ratio}")
     assert errors["with"] < 1.5 and errors["without"] > 2.5 * errors["with"]
     np.testing.assert_allclose(ratio, 1.0, atol=0.06)
+
+
+def test_a_chrome_sphere_calibrates_the_lights_of_a_session(tmp_path):
+    """A dome of 12 distant lights with a mirror ball shot under each instead of known
+    directions (`render_sphere_session`): the session's lights stage finds every direction
+    within 1.5 deg (measured 0.15-1.18), and the panel's normals come out 2 deg from the truth
+    (measured 1.32 mean, robust least squares) with its albedo within 3 % (measured 0.99-1.00);
+    depth is in pixels (a DiLiGenT folder has no pitch) and the asset converts it."""
+    from capture_pipeline.maps import read_map
+    from capture_pipeline.synthetic import render_sphere_session
+
+    facts = render_sphere_session(tmp_path / "session", size_px=(72, 96), seed=3)
+    out = tmp_path / "run"
+    assert main(["capture", "run", facts["session"], "--out", str(out)]) == 0
+    found = np.loadtxt(out / "lights" / "light_directions.txt")
+    errors = np.degrees(np.arccos(np.clip(np.sum(found * facts["directions"], axis=1), -1, 1)))
+    assert errors.max() < 1.5
+    inner = (slice(2, -2), slice(2, -2))
+    normals = _angles(read_map(out / "ps", "normal")[0], read_map(facts["truth"], "normal")[0])
+    assert normals[inner].mean() < 2.0
+    ratio = np.median(read_map(out / "ps", "albedo")[0][inner]
+                      / read_map(facts["truth"], "albedo")[0][inner], axis=(0, 1))
+    np.testing.assert_allclose(ratio, 1.0, atol=0.03)
+    asset = json.loads((out / "asset" / "report.json").read_text())
+    assert asset["depth"].startswith("pixels x 0.5 mm")

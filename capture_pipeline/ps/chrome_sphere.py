@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["HIGHLIGHT_FRACTION", "highlight_centroid", "light_from_highlight",
-           "calibrate_lights", "read_psbox_circle"]
+           "calibrate_lights", "read_psbox_circle", "read_sphere_images"]
 
 HIGHLIGHT_FRACTION = 0.9
 """Pixels at or above this fraction of the image maximum (inside the sphere) are highlight
@@ -79,3 +79,23 @@ def read_psbox_circle(path, image_height: int) -> tuple[float, float, float]:
         raise ValueError(f"{path}: expected the centre x, y and radius of the sphere")
     x, y, radius = (float(v) for v in values[:3])
     return x - 1.0, image_height - y, radius
+
+
+def read_sphere_images(paths) -> list:
+    """The chrome sphere's images as float arrays (RGB or grey), in the given order.
+
+    Raises
+    ------
+    ValueError
+        A file that is not a readable image (named).
+    """
+    import cv2
+
+    images = []
+    for name in paths:
+        image = cv2.imread(str(name), cv2.IMREAD_UNCHANGED)
+        if image is None:
+            raise ValueError(f"{name}: not a readable image")
+        images.append(image[..., ::-1].astype(np.float64) if image.ndim == 3 else
+                      image.astype(np.float64))
+    return images
