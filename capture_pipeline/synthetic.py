@@ -111,6 +111,31 @@ def _normals_of(relief: np.ndarray, pitch_mm: float) -> np.ndarray:
     return normals / np.linalg.norm(normals, axis=2, keepdims=True)
 
 
+def _looking_down(mi, width_px: int, height_px: int, half_width: float, height: float,
+                  spp: int = 16, seed: int = 0) -> dict:
+    """An orthographic RGB camera at ``height`` above the origin looking down -z, its view
+    ``2 half_width`` wide (Mitsuba's orthographic view is 2 wide and 2 / aspect high)."""
+    return {"type": "orthographic",
+            "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, height], target=[0, 0, 0],
+                                                       up=[0, 1, 0])
+            @ mi.ScalarTransform4f().scale([half_width, half_width, 1]),
+            "film": {"type": "hdrfilm", "width": int(width_px), "height": int(height_px),
+                     "pixel_format": "rgb", "rfilter": {"type": "box"}},
+            "sampler": {"type": "independent", "sample_count": spp, "seed": seed}}
+
+
+def _write_truth(folder: Path, albedo, relief, pitch_mm: float, alpha: float | None = None):
+    """The maps a session was rendered from, through the map contract."""
+    from capture_pipeline.maps import write_map
+
+    write_map(folder, "albedo", albedo, pitch_mm=pitch_mm)
+    write_map(folder, "normal", _normals_of(relief, pitch_mm), pitch_mm=pitch_mm)
+    write_map(folder, "depth", relief, units="mm", pitch_mm=pitch_mm)
+    write_map(folder, "mask", np.ones(relief.shape, bool), pitch_mm=pitch_mm)
+    if alpha is not None:
+        write_map(folder, "roughness", np.full(relief.shape, alpha), pitch_mm=pitch_mm)
+
+
 def _panel_mesh(mi, relief, pitch_mm, albedo, alpha, ior):
     h, w = relief.shape
     jj, ii = np.meshgrid(np.arange(w), np.arange(h))
@@ -168,7 +193,6 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
     """
     import cv2
 
-    from capture_pipeline.maps import write_map
     from lightsim.atomic import atomic_path, write_text_atomic
     from lightsim.mitsuba.variant import mitsuba
 
@@ -178,14 +202,7 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
     albedo, relief = painted_panel(h, w, pitch_mm, strokes=max(8, h * w // 200), seed=seed)
     mesh = _panel_mesh(mi, relief, pitch_mm, albedo, alpha, ior)
     leds = rig_leds()
-    half_w = w * pitch_mm / 2000.0       # Mitsuba's orthographic view is 2 wide, 2 / aspect high
-    sensor = {"type": "orthographic",
-              "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 1], target=[0, 0, 0],
-                                                         up=[0, 1, 0])
-              @ mi.ScalarTransform4f().scale([half_w, half_w, 1]),
-              "film": {"type": "hdrfilm", "width": w, "height": h, "pixel_format": "rgb",
-                       "rfilter": {"type": "box"}},
-              "sampler": {"type": "independent", "sample_count": spp, "seed": seed}}
+    sensor = _looking_down(mi, w, h, w * pitch_mm / 2000.0, 1.0, spp, seed)
     frames = []
     for k, led in enumerate(leds):
         scene = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "panel": mesh,
@@ -234,11 +251,7 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
         "photometric_stereo: {method: near}\n"
         "integration: {method: lsq}\n"))
     truth = out / "truth"
-    write_map(truth, "albedo", albedo, pitch_mm=pitch_mm)
-    write_map(truth, "normal", _normals_of(relief, pitch_mm), pitch_mm=pitch_mm)
-    write_map(truth, "depth", relief, units="mm", pitch_mm=pitch_mm)
-    write_map(truth, "roughness", np.full((h, w), alpha), pitch_mm=pitch_mm)
-    write_map(truth, "mask", np.ones((h, w), bool), pitch_mm=pitch_mm)
+    _write_truth(truth, albedo, relief, pitch_mm, alpha)
     return {"frames": len(names), "size_px": [w, h], "size_mm": size_mm,
             "pitch_mm": pitch_mm, "relief_mm": float(np.ptp(relief)), "alpha": alpha,
             "ior": ior, "session": str(out / "session.yaml"), "truth": str(truth)}
@@ -263,7 +276,6 @@ def render_sphere_session(out, size_px=(72, 96), pitch_mm: float = 0.5, lights: 
     ``truth/`` with the directions in ``truth/light_directions.txt``."""
     import cv2
 
-    from capture_pipeline.maps import write_map
     from lightsim.atomic import atomic_path, write_text_atomic
     from lightsim.mitsuba.variant import mitsuba
 
@@ -273,21 +285,8 @@ def render_sphere_session(out, size_px=(72, 96), pitch_mm: float = 0.5, lights: 
     albedo, relief = painted_panel(h, w, pitch_mm, strokes=max(8, h * w // 200), seed=seed)
     mesh = _panel_mesh(mi, relief, pitch_mm, albedo, 0.0, 1.5)
     directions = distant_directions(lights)
-    half_w = w * pitch_mm / 2000.0
-    panel_sensor = {"type": "orthographic",
-                    "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 1], target=[0, 0, 0],
-                                                               up=[0, 1, 0])
-                    @ mi.ScalarTransform4f().scale([half_w, half_w, 1]),
-                    "film": {"type": "hdrfilm", "width": w, "height": h, "pixel_format": "rgb",
-                             "rfilter": {"type": "box"}},
-                    "sampler": {"type": "independent", "sample_count": 16, "seed": seed}}
-    sphere_sensor = {"type": "orthographic",
-                     "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 5], target=[0, 0, 0],
-                                                                up=[0, 1, 0])
-                     @ mi.ScalarTransform4f().scale([1.1, 1.1, 1]),
-                     "film": {"type": "hdrfilm", "width": sphere_px, "height": sphere_px,
-                              "pixel_format": "rgb", "rfilter": {"type": "box"}},
-                     "sampler": {"type": "independent", "sample_count": 16}}
+    panel_sensor = _looking_down(mi, w, h, w * pitch_mm / 2000.0, 1.0, seed=seed)
+    sphere_sensor = _looking_down(mi, sphere_px, sphere_px, 1.1, 5.0)   # the ball: 2 / 2.2
     frames, spheres = [], []
     for k, direction in enumerate(directions):
         frames.append(np.array(mi.render(mi.load_dict({
@@ -327,8 +326,6 @@ def render_sphere_session(out, size_px=(72, 96), pitch_mm: float = 0.5, lights: 
         "photometric_stereo: {method: robust}\n"
         "integration: {method: lsq}\n"))
     truth = out / "truth"
-    write_map(truth, "albedo", albedo, pitch_mm=pitch_mm)
-    write_map(truth, "normal", _normals_of(relief, pitch_mm), pitch_mm=pitch_mm)
-    write_map(truth, "depth", relief, units="mm", pitch_mm=pitch_mm)
+    _write_truth(truth, albedo, relief, pitch_mm)
     return {"frames": len(frames), "size_mm": size_mm, "session": str(out / "session.yaml"),
             "truth": str(truth), "directions": directions}
