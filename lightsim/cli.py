@@ -359,6 +359,18 @@ def _cmd_capture_run(args) -> int:
     return 0
 
 
+def _cmd_capture_mosaic(args) -> int:
+    from capture_pipeline.mosaic.run import mosaic_files
+
+    with _input_errors():
+        report = mosaic_files(args.tiles, args.out, args.force)
+    worst = max((s["delta_e2000"] for s in report["seams"]), default=float("nan"))
+    print(f"{args.out}: {len(report['tiles'])} tiles, {report['size_px'][0]} x "
+          f"{report['size_px'][1]} px, registration RMS {report['registration_rms_px']:.3f} px, "
+          f"worst seam CIEDE2000 {worst:.2f}\n{args.out}/seams.png")
+    return 0
+
+
 def _cmd_capture_synthesize(args) -> int:
     from pathlib import Path
 
@@ -589,6 +601,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", required=True)
     run.add_argument("--force", action="store_true", help="rerun every stage")
     run.set_defaults(func=_cmd_capture_run)
+    mosaic = capture.add_parser("mosaic", help="tiles' maps (a TILES.yaml of folders and "
+                                "nominal offsets) to mosaic maps, with a seam report")
+    mosaic.add_argument("tiles", help="tiles file (capture_pipeline.mosaic.run)")
+    mosaic.add_argument("--out", required=True)
+    mosaic.add_argument("--force", action="store_true")
+    mosaic.set_defaults(func=_cmd_capture_mosaic)
     synthesize = capture.add_parser("synthesize", help="render a capture session of a synthetic "
                                     "painted panel (frames, rig.json, session.yaml, truth/)")
     synthesize.add_argument("--out", required=True)

@@ -152,3 +152,49 @@ def test_maps_are_composed_by_their_meaning():
     rms = float(np.sqrt(np.mean(error[inner] ** 2)))
     print(f"mosaic depth: RMS {rms:.4f} mm; strokes {np.ptp(relief):.3f} mm high")
     assert rms < 0.05 * np.ptp(relief)     # measured 0.0005 mm on 0.4 mm strokes
+
+
+def test_capture_mosaic_writes_the_contract_and_a_seam_picture(tmp_path, capsys):
+    """`lightsim capture mosaic TILES.yaml`: six tiles' maps folders (written through the map
+    contract with their pitch) to mosaic albedo, normal, mask and depth (mm: the pitch carried),
+    the report's seams below 0.5 CIEDE2000, and seams.png; a tiles file without offsets is a
+    clear error."""
+    import json
+
+    from capture_pipeline.maps import read_map, write_map
+    from capture_pipeline.mosaic import rotate_normals
+    from capture_pipeline.synthetic import _normals_of, painted_panel
+    from lightsim.cli import main
+
+    painting = _painting()
+    _, relief = painted_panel(640, 960, 0.25, strokes=120, seed=0)
+    normals = _normals_of(relief, 0.25)
+    tiles, offsets, truths = _tiles(painting)
+    import cv2
+
+    lines = ["model: similarity", "tiles:"]
+    for k, (tile, truth) in enumerate(zip(tiles, truths)):
+        seen = cv2.warpAffine(normals.astype(np.float32), truth[:2], tile.shape[1::-1],
+                              flags=cv2.INTER_CUBIC | cv2.WARP_INVERSE_MAP)
+        write_map(tmp_path / f"tile{k}", "albedo", tile, pitch_mm=0.25)
+        write_map(tmp_path / f"tile{k}", "normal", rotate_normals(seen, np.linalg.inv(truth)),
+                  pitch_mm=0.25)
+        lines.append(f"  - {{maps: tile{k}, offset_px: [{offsets[k][0]:g}, {offsets[k][1]:g}]}}")
+    (tmp_path / "tiles.yaml").write_text("\n".join(lines) + "\n")
+    out = tmp_path / "mosaic"
+    assert main(["capture", "mosaic", str(tmp_path / "tiles.yaml"), "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["maps"] == ["albedo", "mask", "normal", "depth"]
+    assert all(seam["delta_e2000"] < 0.5 for seam in report["seams"])
+    depth, meta = read_map(out, "depth")
+    assert meta["units"] == "mm" and meta["pixel_pitch_mm"] == 0.25
+    albedo, _ = read_map(out, "albedo")
+    tx, ty = (int(round(v)) for v in np.array(report["transforms"])[0][:2, 2])
+    window = albedo[ty + 40:ty + 300, tx + 40:tx + 440]
+    np.testing.assert_allclose(np.median(window / painting[40:300, 40:440], axis=(0, 1)), 1.0,
+                               atol=0.01)
+    assert (out / "seams.png").stat().st_size > 20_000
+    (tmp_path / "bad.yaml").write_text("tiles:\n  - {maps: tile0}\n  - {maps: tile1}\n")
+    assert main(["capture", "mosaic", str(tmp_path / "bad.yaml"), "--out",
+                 str(tmp_path / "x")]) == 2
+    assert "needs 'maps' (a folder) and 'offset_px'" in capsys.readouterr().err

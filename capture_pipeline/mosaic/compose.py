@@ -56,7 +56,8 @@ def rotate_normals(normals: np.ndarray, transform: np.ndarray) -> np.ndarray:
     c, s = np.cos(-theta), np.sin(-theta)
     x, y, z = normals[..., 0], normals[..., 1], normals[..., 2]
     turned = np.stack([c * x - s * y, s * x + c * y, z], axis=-1)
-    return turned / np.linalg.norm(turned, axis=-1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):     # NaN stays NaN outside a tile
+        return turned / np.linalg.norm(turned, axis=-1, keepdims=True)
 
 
 def _feather(shape) -> np.ndarray:

@@ -1,0 +1,139 @@
+"""``lightsim capture mosaic TILES.yaml --out DIR``: tiles' maps to one set of mosaic maps.
+
+The tiles file (YAML or JSON; paths relative to it) lists each tile's maps folder (a
+photometric-stereo stage's output, :mod:`capture_pipeline.maps`) and where the stand put it::
+
+    model: similarity            # or homography, auto
+    tiles:
+      - {maps: row0_col0/ps, offset_px: [0, 0]}
+      - {maps: row0_col1/ps, offset_px: [5800, 0]}
+
+Written in ``DIR`` through the map contract: ``albedo``, ``normal``, ``mask`` and ``depth``
+(re-integrated from the mosaic's normals, in mm when the tiles declare their pitch), with
+``report.json`` (pairs, seams, exposure gains, registration RMS) and ``seams.png`` (the mosaic
+with each tile's outline and each seam's CIEDE2000).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["mosaic_files", "read_tiles_file"]
+
+
+def read_tiles_file(path) -> dict:
+    """The tiles file, validated, paths made absolute.
+
+    Raises
+    ------
+    ValueError
+        Unreadable, no tiles, a tile without maps or offset (named).
+    """
+    import yaml
+
+    path = Path(path)
+    try:
+        text = path.read_text()
+        spec = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, yaml.YAMLError) as error:
+        raise ValueError(f"{path}: not a readable tiles file ({error})") from None
+    tiles = spec.get("tiles") if isinstance(spec, dict) else None
+    if not isinstance(tiles, list) or len(tiles) < 2:
+        raise ValueError(f"{path}: 'tiles' must list at least two tiles")
+    for index, tile in enumerate(tiles):
+        if not isinstance(tile, dict) or "maps" not in tile or "offset_px" not in tile:
+            raise ValueError(f"{path}: tile {index} needs 'maps' (a folder) and 'offset_px'")
+        folder = (path.parent / str(tile["maps"])).resolve()
+        if not folder.is_dir():
+            raise ValueError(f"{path}: tile {index}: {folder} is not a folder of maps")
+        tile["maps"] = folder
+    return {"model": spec.get("model", "similarity"), "tiles": tiles, "path": path}
+
+
+def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
+    """Register, compose and write the mosaic; returns the report."""
+    from capture_pipeline.maps import find_map, read_map, write_map
+    from capture_pipeline.mosaic.compose import compose_maps, mosaic_depth
+    from capture_pipeline.mosaic.registration import register_tiles
+    from lightsim.atomic import write_text_atomic
+
+    out = Path(out_dir)
+    if (out / "report.json").exists() and not force:
+        raise FileExistsError(f"{out / 'report.json'} exists; pass --force to overwrite")
+    spec = read_tiles_file(tiles_path)
+    maps, pitch = [], None
+    for tile in spec["tiles"]:
+        albedo, meta = read_map(tile["maps"], "albedo", pitch_mm=pitch)
+        pitch = pitch or meta.get("pixel_pitch_mm")
+        entry = {"albedo": albedo}
+        for name in ("normal", "mask"):
+            if find_map(tile["maps"], name) is not None:
+                entry[name] = read_map(tile["maps"], name, shape=albedo.shape, pitch_mm=pitch,
+                                       against="the tile's albedo")[0]
+        maps.append(entry)
+    offsets = np.array([tile["offset_px"] for tile in spec["tiles"]], dtype=np.float64)
+    registration = register_tiles([m["albedo"] for m in maps], offsets, model=spec["model"])
+    transforms = registration["transforms"]
+    h, w = maps[0]["albedo"].shape[:2]
+    corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float)
+    placed = np.concatenate([corners @ t.T for t in transforms])[:, :2]
+    low = np.floor(placed.min(axis=0))
+    shift = np.array([[1, 0, -low[0]], [0, 1, -low[1]], [0, 0, 1]])
+    transforms = np.array([shift @ t for t in transforms])
+    size = tuple(int(v) for v in np.ceil(placed.max(axis=0) - low)[::-1])
+    mosaic = compose_maps(maps, transforms, size)
+    out.mkdir(parents=True, exist_ok=True)
+    write_map(out, "albedo", mosaic["albedo"], pitch_mm=pitch)
+    write_map(out, "mask", mosaic["mask"], pitch_mm=pitch)
+    written = ["albedo", "mask"]
+    if "normal" in mosaic:
+        write_map(out, "normal", mosaic["normal"], pitch_mm=pitch)
+        depth = mosaic_depth(mosaic, pitch or 1.0)
+        write_map(out, "depth", depth, units="mm" if pitch else "px", pitch_mm=pitch)
+        written += ["normal", "depth"]
+    _seam_picture(out / "seams.png", mosaic, transforms, (h, w))
+    report = {"tiles": [str(t["maps"]) for t in spec["tiles"]], "size_px": [size[1], size[0]],
+              "pixel_pitch_mm": pitch, "model": spec["model"],
+              "registration_rms_px": registration["rms_px"], "pairs": registration["pairs"],
+              "skipped_pairs": registration["skipped"], "exposure_gains":
+              mosaic["gains"].tolist(), "seams": mosaic["seams"], "maps": written,
+              "transforms": transforms.tolist(), "blend": "feathered (distance to the border)"}
+    write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
+    return report
+
+
+def _seam_picture(path: Path, mosaic: dict, transforms, tile_size) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from lightsim.atomic import atomic_path
+    from lightsim.display import srgb_encode
+
+    albedo = np.nan_to_num(mosaic["albedo"])
+    white = max(float(np.percentile(albedo[mosaic["mask"]], 99)), 1e-6)
+    figure, axis = plt.subplots(figsize=(10, 10 * albedo.shape[0] / albedo.shape[1] + 0.6),
+                                constrained_layout=True)
+    axis.imshow(srgb_encode(albedo / white))
+    h, w = tile_size
+    corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1], [0, 0, 1]], float)
+    centres = []
+    for index, transform in enumerate(transforms):
+        outline = (corners @ transform.T)[:, :2]
+        axis.plot(outline[:, 0], outline[:, 1], lw=1)
+        centres.append(outline[:4].mean(axis=0))
+        axis.text(*centres[-1], str(index), color="white", ha="center", va="center")
+    for seam in mosaic["seams"]:
+        i, j = seam["tiles"]
+        middle = (centres[i] + centres[j]) / 2
+        axis.text(*middle, f"{seam['delta_e2000']:.2f}", color="yellow", fontsize=8,
+                  ha="center", va="center")
+    axis.set_title("mosaic albedo: tile outlines, mean CIEDE2000 across each seam (yellow)")
+    axis.set_axis_off()
+    with atomic_path(path, suffix=".png") as tmp:
+        figure.savefig(tmp, dpi=90)
+    plt.close(figure)
