@@ -59,14 +59,10 @@ def read_session(path) -> dict:
     ValueError
         Unreadable file, an unknown key, a missing painting size or support, no capture.
     """
-    import yaml
+    from capture_pipeline.specfile import read_spec_file
 
     path = Path(path)
-    try:
-        text = path.read_text()
-        session = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, yaml.YAMLError) as error:
-        raise ValueError(f"{path}: not a readable session file ({error})") from None
+    session = read_spec_file(path, "session file")
     if not isinstance(session, dict):
         _fail(path, "a session is a mapping with 'painting' and 'rig' (or 'dataset')")
     unknown = set(session) - SESSION_KEYS

@@ -32,14 +32,10 @@ def read_tiles_file(path) -> dict:
     ValueError
         Unreadable, no tiles, a tile without maps or offset (named).
     """
-    import yaml
+    from capture_pipeline.specfile import read_spec_file
 
     path = Path(path)
-    try:
-        text = path.read_text()
-        spec = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError, yaml.YAMLError) as error:
-        raise ValueError(f"{path}: not a readable tiles file ({error})") from None
+    spec = read_spec_file(path, "tiles file")
     tiles = spec.get("tiles") if isinstance(spec, dict) else None
     if not isinstance(tiles, list) or len(tiles) < 2:
         raise ValueError(f"{path}: 'tiles' must list at least two tiles")

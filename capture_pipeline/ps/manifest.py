@@ -19,7 +19,6 @@ plane and the relief is then treated orthographically: the error is relief / dis
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -32,14 +31,9 @@ MANIFEST_SUFFIXES = (".json", ".yaml", ".yml")
 
 def read_manifest_file(path) -> dict:
     """The manifest file (JSON or YAML) as written, without checks beyond readability."""
-    import yaml
+    from capture_pipeline.specfile import read_spec_file
 
-    path = Path(path)
-    try:
-        text = path.read_text()
-        return json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (OSError, json.JSONDecodeError, yaml.YAMLError) as error:
-        raise ValueError(f"{path}: not a readable rig manifest ({error})") from None
+    return read_spec_file(path, "rig manifest")
 
 
 def manifest_layout(path) -> dict:
