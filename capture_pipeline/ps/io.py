@@ -50,14 +50,15 @@ def write_ps_maps(out: Path, albedo, normals, mask, residual, pitch_mm, alpha=No
     """
     from capture_pipeline.maps import write_map
 
+    zero = np.float32(0.0)          # float32 temporaries: these maps can be 100 MP
     written = [write_map(out, "albedo", albedo, pitch_mm=pitch_mm),
                write_map(out, "normal", normals, pitch_mm=pitch_mm),
                write_map(out, "mask", mask, pitch_mm=pitch_mm),
-               write_map(out, "residual", np.where(mask, residual, 0.0), pitch_mm=pitch_mm)]
+               write_map(out, "residual", np.where(mask, residual, zero), pitch_mm=pitch_mm)]
     fitted = alpha is not None
-    alpha = np.full(mask.shape, DEFAULT_ALPHA) if alpha is None else alpha
-    written.append(write_map(out, "roughness", np.where(mask, alpha, 0.0), pitch_mm=pitch_mm,
-                             fitted=fitted))
+    written.append(write_map(out, "roughness", np.where(
+        mask, np.float32(DEFAULT_ALPHA) if alpha is None else alpha, zero),
+        pitch_mm=pitch_mm, fitted=fitted))
     if labels is not None:
         written.append(write_map(out, "materials", np.where(mask, labels, 0), pitch_mm=pitch_mm))
     if specular is not None:
