@@ -37,6 +37,7 @@ be declared.
 from __future__ import annotations
 
 import json
+import shutil
 import struct
 import zlib
 from dataclasses import dataclass
@@ -254,22 +255,28 @@ def _png_text(path: Path) -> dict | None:
 
 
 def _write_png(path: Path, pixels: np.ndarray, meta: dict) -> None:
-    """A PNG (OpenCV keeps 16 bits) with the metadata in a tEXt chunk after IHDR."""
+    """A PNG (OpenCV keeps 16 bits) with the metadata in a tEXt chunk after IHDR, streamed to
+    disk: a 100 MP map is never held encoded in memory."""
     import cv2
 
     from lightsim.atomic import atomic_path
 
     image = pixels[..., ::-1] if pixels.ndim == 3 else pixels
-    ok, encoded = cv2.imencode(".png", np.ascontiguousarray(image))
-    if not ok:
-        raise OSError(f"{path}: cannot encode PNG")
-    data = encoded.tobytes()
     body = KEY.encode() + b"\0" + json.dumps(meta).encode("latin-1")
     chunk = struct.pack(">I", len(body)) + b"tEXt" + body + struct.pack(
         ">I", zlib.crc32(b"tEXt" + body) & 0xFFFFFFFF)
     end_of_ihdr = 8 + 8 + 13 + 4
     with atomic_path(path) as tmp:
-        tmp.write_bytes(data[:end_of_ihdr] + chunk + data[end_of_ihdr:])
+        plain = tmp.with_name(tmp.name + ".plain.png")
+        try:
+            if not cv2.imwrite(str(plain), np.ascontiguousarray(image)):
+                raise OSError(f"{path}: cannot write PNG")
+            with open(plain, "rb") as source, open(tmp, "wb") as target:
+                target.write(source.read(end_of_ihdr))
+                target.write(chunk)
+                shutil.copyfileobj(source, target, 1 << 22)
+        finally:
+            plain.unlink(missing_ok=True)
 
 
 def _read_png(path: Path, name: str, spec: MapSpec):
