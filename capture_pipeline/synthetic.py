@@ -310,7 +310,6 @@ def render_sphere_session(out, size_px=(72, 96), pitch_mm: float = 0.5, lights: 
                                                * 65535).astype(np.uint16))
     write_text_atomic(out / "frames" / "filenames.txt",
                       "".join(f"{k:03d}.png\n" for k in range(len(frames))))
-    # a directional light's pixel is (rho / pi) E cos: the intensity that makes albedo rho
     (out / "truth").mkdir(parents=True, exist_ok=True)
     np.savetxt(out / "truth" / "light_directions.txt", directions)
     centre, radius = (sphere_px - 1) / 2.0, sphere_px / 2.2
@@ -322,6 +321,7 @@ def render_sphere_session(out, size_px=(72, 96), pitch_mm: float = 0.5, lights: 
         f"{size_mm[1]:g}], support: {support}}}\n"
         "dataset: frames\n"
         f"lights: {{chrome_sphere: [{names}], circle: [{centre:g}, {centre:g}, {radius:g}], "
+        # a directional light's pixel is (rho / pi) E cos: the intensity that makes albedo rho
         f"intensity: {1.0 / (math.pi * brightest):.9g}}}\n"
         "photometric_stereo: {method: robust}\n"
         "integration: {method: lsq}\n"))

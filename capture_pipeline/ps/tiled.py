@@ -172,16 +172,21 @@ class _Frames:
         return out
 
 
-def _flat_means(folder: Path, names, size, progress) -> np.ndarray:
-    """(k, 1, 1, 3) mean of every flat frame over the whole field (one streaming pass)."""
+def _flat_means(folder: Path, names, size, progress, per_band=None) -> np.ndarray:
+    """(k, 1, 1, 3) mean over the whole field (one streaming pass) of every flat frame, or of
+    ``per_band(flats, rows)`` computed on each band of them."""
     frames = _Frames(folder, names)
-    if frames.size != size:
+    if frames.size != tuple(size):
         raise ValueError(f"{folder}: flat frames are {frames.size[0]}x{frames.size[1]}, the "
                          f"images {size[0]}x{size[1]}")
     w, h = size
     total = np.zeros((len(names), 3))
     for top in range(0, h, 16 * BAND_ALIGN):
-        total += frames.band(top, min(16 * BAND_ALIGN, h - top)).sum(axis=(1, 2))
+        count = min(16 * BAND_ALIGN, h - top)
+        band = frames.band(top, count)
+        if per_band is not None:
+            band = per_band(band, slice(top, top + count))
+        total += band.sum(axis=(1, 2))
         progress()
     return (total / (w * h))[:, None, None, :]
 
@@ -203,23 +208,6 @@ def _near_flat_gain(source: dict, flats: np.ndarray, rows: slice) -> np.ndarray:
                                             nearby["anisotropy"], nearby["rgb"][:, c])[..., 2]
                          for c in range(3)], axis=-1)
     return modelled / np.maximum(flats, 1e-12)
-
-
-def _near_gain_means(source: dict, folder: Path, names, progress) -> np.ndarray:
-    """(k, 1, 1, 3) mean over the whole field of :func:`_near_flat_gain` (one streaming pass):
-    the gain is normalised by it, so the LED model keeps the intensities' scale."""
-    frames = _Frames(folder, names)
-    w, h = source["size"]
-    if frames.size != (w, h):
-        raise ValueError(f"{frames.paths[0].parent}: flat frames are {frames.size[0]}x"
-                         f"{frames.size[1]}, the images {w}x{h}")
-    total = np.zeros((len(frames.paths), 3))
-    for top in range(0, h, 16 * BAND_ALIGN):
-        count = min(16 * BAND_ALIGN, h - top)
-        total += _near_flat_gain(source, frames.band(top, count),
-                                 slice(top, top + count)).sum(axis=(1, 2))
-        progress()
-    return (total / (w * h))[:, None, None, :]
 
 
 def _solve_band(source: dict, images, flats, mask, rows, method, flat_mode, flat_means,
@@ -433,11 +421,12 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
         flat_means = None
         if flat is not None and flat_mode == "radiometric":
             task = bar.add_task("flat-frame means", total=len(range(0, h, 16 * BAND_ALIGN)))
-            measure = (lambda: _near_gain_means(source, Path(flat), flat_names,
-                                                lambda: bar.advance(task))) \
-                if method == "near" else (lambda: _flat_means(Path(flat), flat_names, (w, h),
-                                                             lambda: bar.advance(task)))
-            flat_means = measure()
+            # near: the mean of the LED model's gain, which normalises it (the intensities'
+            # scale stays the model's)
+            gain = (lambda flats, rows: _near_flat_gain(source, flats, rows)) \
+                if method == "near" else None
+            flat_means = _flat_means(Path(flat), flat_names, (w, h),
+                                     lambda: bar.advance(task), gain)
 
         def run_pass(prefix: str, label: str, solve) -> None:
             task = bar.add_task(f"{label}: {len(tops)} bands of {rows} rows", total=len(tops))
