@@ -74,6 +74,7 @@ benchmark: bootstrap
 	$(BIN)/python benchmarks/integration.py
 	$(BIN)/python benchmarks/ps.py
 	$(BIN)/python benchmarks/characterisation.py
+	$(BIN)/python benchmarks/align.py
 
 clean:
 	rm -rf out .pytest_cache

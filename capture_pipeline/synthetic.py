@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CAMERA_CROSSTALK", "PIGMENTS", "chart_image", "distant_directions", "painted_panel",
-           "render_capture_session", "render_sphere_session", "rig_leds"]
+__all__ = ["CAMERA_CROSSTALK", "PIGMENTS", "chart_image", "distant_directions", "framed_painting",
+           "painted_panel", "render_capture_session", "render_sphere_session", "rig_leds"]
 
 PIGMENTS = {
     "lead white": (0.80, 0.78, 0.72), "vermilion": (0.55, 0.08, 0.05),
@@ -59,13 +59,69 @@ def painted_panel(height: int, width: int, pitch_mm: float, strokes: int = 60, s
         cx, cy = rng.uniform(0, width * pitch_mm), rng.uniform(0, height * pitch_mm)
         angle, length = rng.uniform(0, np.pi), rng.uniform(4.0, 14.0)
         breadth, peak = rng.uniform(1.5, 3.0), rng.uniform(0.05, 0.2)
-        u = (x - cx) * np.cos(angle) + (y - cy) * np.sin(angle)
-        v = -(x - cx) * np.sin(angle) + (y - cy) * np.cos(angle)
+        # evaluated in a box around the centre, outside which the ridge is below exp(-16) of
+        # its peak
+        reach = max(length, 4.0 * breadth)
+        box = (slice(max(int((cy - reach) / pitch_mm), 0), int((cy + reach) / pitch_mm) + 2),
+               slice(max(int((cx - reach) / pitch_mm), 0), int((cx + reach) / pitch_mm) + 2))
+        u = (x[box] - cx) * np.cos(angle) + (y[box] - cy) * np.sin(angle)
+        v = -(x[box] - cx) * np.sin(angle) + (y[box] - cy) * np.cos(angle)
         ridge = peak * np.exp(-(u / (length / 2)) ** 4 - (v / breadth) ** 2)
         covered = ridge > 0.1 * peak
-        albedo[covered] = colours[rng.integers(len(colours))]
-        relief += ridge
+        albedo[box][covered] = colours[rng.integers(len(colours))]
+        relief[box] += ridge
     return albedo, relief
+
+
+def framed_painting(width_mm: float = 200.0, height_mm: float = 150.0, pitch_mm: float = 0.5,
+                    frame_mm: float = 40.0, lip_mm: float = 5.0, warp_mm: float = 3.0,
+                    scan_pitch_mm: float = 0.7, noise_mm: float = 0.02, seed: int = 0) -> dict:
+    """A painted panel and a photogrammetry scan of it in its frame, in one (truth) frame, mm.
+
+    The panel's surface is brush-stroke relief (:func:`painted_panel`) on a warp (a random cubic
+    in x and y, ``warp_mm`` peak to valley, as a panel bows across its grain and twists); the
+    frame is a moulding ``frame_mm`` wide whose rebate lip hides ``lip_mm`` of the panel's edge
+    and rises 10 mm above it. The scan samples the visible surface on another grid
+    (``scan_pitch_mm``, bilinear between the panel's samples at half its pitch) with Gaussian
+    noise of ``noise_mm`` along z.
+
+    Returns
+    -------
+    dict : ``painting`` and ``scan`` (:class:`capture_pipeline.mesh.GridMesh`, x right, y up,
+    z out of the panel, the panel's lower-left corner at the origin), ``depth`` (the painting's
+    (H, W) surface in mm at ``pitch_mm``, image rows down: the painting mesh's heights) and
+    ``visible`` (the fraction of the painting's vertices the scan sees).
+    """
+    from scipy.ndimage import map_coordinates
+
+    from capture_pipeline.mesh import grid_mesh
+
+    fine = pitch_mm / 2
+    rows, cols = 2 * round(height_mm / pitch_mm) + 1, 2 * round(width_mm / pitch_mm) + 1
+    height_mm, width_mm = (rows - 1) * fine, (cols - 1) * fine     # whole samples
+    _, relief = painted_panel(rows, cols, fine, strokes=int(width_mm * height_mm / 25), seed=seed)
+    rng = np.random.default_rng(seed + 1)
+    v, u = np.mgrid[1:-1:rows * 1j, -1:1:cols * 1j]           # rows run down: v from +1 to -1
+    terms = np.stack([u * u, v * v, u * v, u ** 3, v ** 3, u * u * v, u * v * v])
+    warp = np.tensordot(rng.uniform(-1, 1, len(terms)), terms, axes=1)
+    surface = relief + warp_mm * (warp - warp.min()) / np.ptp(warp)
+    painting = grid_mesh(surface[::2, ::2], None, pitch_mm)
+    x, y = np.meshgrid(np.arange(-frame_mm, width_mm + frame_mm + 1e-9, scan_pitch_mm),
+                       np.arange(height_mm + frame_mm, -frame_mm - 1e-9, -scan_pitch_mm))
+    on_panel = map_coordinates(surface, [(height_mm - y) / fine, x / fine], order=1,
+                               mode="nearest")
+    outside = np.maximum.reduce([lip_mm - x, x - (width_mm - lip_mm), lip_mm - y,
+                                 y - (height_mm - lip_mm)])
+    rim = np.clip(outside / 1.5, 0, 1) * 10.0 + 12.0 * np.sin(
+        np.pi * np.clip(outside, 0, frame_mm + lip_mm) / (frame_mm + lip_mm))
+    height = np.where(outside > 0, surface.max() + rim, on_panel)
+    height += rng.normal(0.0, noise_mm, height.shape)
+    scan = grid_mesh(height, None, scan_pitch_mm)
+    scan.vertices[:, :2] += [x[0, 0], y[-1, 0]]
+    px, py = painting.vertices[:, 0], painting.vertices[:, 1]
+    visible = float(np.mean((px > lip_mm) & (px < width_mm - lip_mm) & (py > lip_mm)
+                            & (py < height_mm - lip_mm)))
+    return {"painting": painting, "scan": scan, "visible": visible, "depth": surface[::2, ::2]}
 
 
 CAMERA_CROSSTALK = np.array([[0.80, 0.15, 0.05], [0.10, 0.78, 0.12], [0.04, 0.18, 0.78]])

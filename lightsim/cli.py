@@ -371,6 +371,26 @@ def _cmd_capture_mosaic(args) -> int:
     return 0
 
 
+def _cmd_capture_align(args) -> int:
+    from rich.progress import Progress
+
+    from capture_pipeline.align.run import align_files
+
+    with _input_errors(), Progress(disable=not sys.stderr.isatty(), transient=True) as bar:
+        task = bar.add_task("point-to-plane ICP", total=None)
+        report = align_files(args.painting, args.frame, args.out, args.reference_distance or (),
+                             args.init, args.estimate_scale, args.frame_units, args.force,
+                             progress=lambda k, rms: bar.update(
+                                 task, description=f"ICP iteration {k}: RMS {rms:.4f} mm"))
+    print(f"{args.out}: RMS {report['rms_mm']:.4f} mm over {100 * report['overlap_kept']:.0f} % "
+          f"of the painting, scale {report['scale']:.5f} ({report['scale_source']}), turned "
+          f"{report['rotation_deg']:.2f} deg, {report['iterations']} iterations")
+    for warning in report["warnings"]:
+        print(f"warning: {warning}")
+    print(report.get("placed", f"{args.out}/painting_aligned.ply"))
+    return 0
+
+
 def _cmd_capture_synthesize(args) -> int:
     from pathlib import Path
 
@@ -607,6 +627,21 @@ def build_parser() -> argparse.ArgumentParser:
     mosaic.add_argument("--out", required=True)
     mosaic.add_argument("--force", action="store_true")
     mosaic.set_defaults(func=_cmd_capture_mosaic)
+    align = capture.add_parser("align", help="place the painting (asset or mesh) in a "
+                               "photogrammetry mesh of its frame by point-to-plane ICP")
+    align.add_argument("painting", help="painting asset folder or mesh (mm)")
+    align.add_argument("frame", help="frame mesh or point cloud (PLY, OBJ, GLB, STL)")
+    align.add_argument("--out", required=True)
+    align.add_argument("--reference-distance", nargs=5, type=float, action="append",
+                       metavar=("X1", "Y1", "X2", "Y2", "MM"),
+                       help="two points on the painting (its plane, mm) and their measured "
+                       "distance: fixes the scale (repeatable)")
+    align.add_argument("--init", help="JSON start: a 4 x 4 'matrix' or picked 'pairs'")
+    align.add_argument("--estimate-scale", action="store_true",
+                       help="let ICP fit a uniform scale (without reference distances)")
+    align.add_argument("--frame-units", default="mm", choices=("mm", "cm", "m"))
+    align.add_argument("--force", action="store_true")
+    align.set_defaults(func=_cmd_capture_align)
     synthesize = capture.add_parser("synthesize", help="render a capture session of a synthetic "
                                     "painted panel (frames, rig.json, session.yaml, truth/)")
     synthesize.add_argument("--out", required=True)
