@@ -198,3 +198,86 @@ def test_capture_mosaic_writes_the_contract_and_a_seam_picture(tmp_path, capsys)
     assert main(["capture", "mosaic", str(tmp_path / "bad.yaml"), "--out",
                  str(tmp_path / "x")]) == 2
     assert "needs 'maps' (a folder) and 'offset_px'" in capsys.readouterr().err
+    # the same tiles blended in the gradient domain; an unknown blend named
+    (tmp_path / "tiles.yaml").write_text("blend: poisson\n" + "\n".join(lines) + "\n")
+    assert main(["capture", "mosaic", str(tmp_path / "tiles.yaml"), "--out",
+                 str(tmp_path / "poisson")]) == 0
+    report = json.loads((tmp_path / "poisson" / "report.json").read_text())
+    assert report["blend"].startswith("albedo gradient-domain")
+    albedo, _ = read_map(tmp_path / "poisson", "albedo")
+    window = albedo[ty + 40:ty + 300, tx + 40:tx + 440]
+    np.testing.assert_allclose(np.median(window / painting[40:300, 40:440], axis=(0, 1)), 1.0,
+                               atol=0.01)
+    (tmp_path / "typo.yaml").write_text("blend: posson\n" + "\n".join(lines[1:]) + "\n")
+    assert main(["capture", "mosaic", str(tmp_path / "typo.yaml"), "--out",
+                 str(tmp_path / "y")]) == 2
+    assert "blend 'posson'" in capsys.readouterr().err
+
+
+def test_poisson_blending_removes_a_seams_step():
+    """Two tiles of one texture, the second brighter by a ramp (+0.02 ... +0.06 across it, as
+    a vignetted or drifting lamp would make it) and seamed mid-overlap: the hard composite
+    steps by the ramp's value at the seam (0.03); the multi-spline Poisson blend leaves under
+    5 % of that step (measured 0.3 %) (signed mean jump across the seam against the texture's own), and away
+    from the seam each tile keeps its own detail (the blend minus the tile is smooth)."""
+    import cv2
+
+    from capture_pipeline.mosaic.poisson import poisson_blend
+
+    rng = np.random.default_rng(3)
+    texture = cv2.GaussianBlur(rng.random((120, 300)), (0, 0), 2.0)[..., None] * [1.0, 0.8,
+                                                                                    0.6]
+    first, second = np.full_like(texture, np.nan), np.full_like(texture, np.nan)
+    first[:, :200] = texture[:, :200]
+    ramp = 0.02 + 0.04 * (np.arange(100, 300) - 100) / 200.0
+    second[:, 100:] = texture[:, 100:] + ramp[None, :, None]
+    labels = np.where(np.arange(300)[None, :] < 150, 0, 1).repeat(120, axis=0)
+    blended = poisson_blend([first, second], labels, spacing=16)
+    hard = np.where((labels == 0)[..., None], first, second)
+
+    def step(image):
+        return float(np.mean((image[:, 150] - image[:, 149]) - (texture[:, 150] -
+                                                                 texture[:, 149])))
+
+    print(f"seam step: hard {step(hard):.4f}, Poisson {step(blended):.5f}")
+    assert abs(step(hard) - 0.03) < 1e-3
+    assert abs(step(blended)) < 0.05 * abs(step(hard))
+    detail = blended[:, :140] - first[:, :140]          # a smooth offset, not texture
+    assert np.abs(np.diff(detail, axis=1)).max() < 0.01 * np.ptp(texture)
+
+
+@pytest.mark.parametrize("blend", ["feather", "poisson"])
+def test_mosaic_psnr_in_the_overlaps_with_vignetting_noise_and_exposure(blend):
+    """Six tiles turned up to 3 deg, each vignetted (4 % darker in its corners), exposed up to
+    6 % off and with 0.2 % noise: the mosaic's albedo against the painting over the overlaps
+    (after one global gain) at least 40 dB PSNR (the issue's figure; measured 48.7 dB
+    feathered, which averages the overlapping tiles' noise, and 47.8 dB Poisson, which keeps
+    one tile per pixel)."""
+    from capture_pipeline.mosaic import compose_maps, register_tiles
+
+    painting = _painting()
+    tiles, offsets, _ = _tiles(painting, turn_deg=3.0)
+    rng = np.random.default_rng(7)
+    h, w = tiles[0].shape[:2]
+    yy, xx = np.mgrid[0:h, 0:w]
+    vignetting = 1 - 0.04 * ((xx - w / 2) ** 2 + (yy - h / 2) ** 2) / ((w / 2) ** 2 +
+                                                                       (h / 2) ** 2)
+    maps = [{"albedo": (tile * (1.0 if k == 0 else 1 + rng.uniform(-0.06, 0.06, 3))
+                        * vignetting[..., None] + rng.normal(0, 0.002, tile.shape)
+                        ).astype(np.float32)} for k, tile in enumerate(tiles)]
+    registered = register_tiles([m["albedo"] for m in maps], offsets)
+    mosaic = compose_maps(maps, registered["transforms"], painting.shape[:2], blend=blend)
+    covered = np.zeros(painting.shape[:2], int)
+    for transform in registered["transforms"]:
+        from capture_pipeline.mosaic import warp_tile
+
+        covered += np.isfinite(warp_tile(np.ones((h, w), np.float32), transform,
+                                         painting.shape[:2]))
+    overlap = covered >= 2
+    overlap[:10], overlap[-10:], overlap[:, :10], overlap[:, -10:] = False, False, False, False
+    albedo = mosaic["albedo"][overlap]
+    gain = np.median(painting[overlap] / albedo, axis=0)
+    error = albedo * gain - painting[overlap]
+    psnr = 10 * np.log10(painting.max() ** 2 / np.mean(error ** 2))
+    print(f"{blend}: PSNR {psnr:.2f} dB over {overlap.mean():.0%} of the mosaic")
+    assert psnr > 40.0

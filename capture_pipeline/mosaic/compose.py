@@ -10,7 +10,7 @@
 * masks: nearest neighbour.
 
 Tiles are blended with feathering weights (the distance to the tile's border, Burt and Adelson
-1983 without the pyramid): gradient-domain blending is still to come. A seam report gives, for
+1983 without the pyramid), or the albedo in the gradient domain (:mod:`.poisson`). A seam report gives, for
 each pair of overlapping tiles, the CIEDE2000 between their albedos and the angle between their
 normals over the overlap, after equalisation.
 
@@ -24,7 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["compose_maps", "exposure_gains", "mosaic_depth", "rotate_normals", "warp_tile"]
+__all__ = ["BLENDS", "compose_maps", "exposure_gains", "mosaic_depth", "rotate_normals",
+           "warp_tile"]
 
 
 def warp_tile(values: np.ndarray, transform: np.ndarray, size, nearest: bool = False):
@@ -92,7 +93,15 @@ def exposure_gains(warped_albedo: list) -> np.ndarray:
     return np.exp(log_gains)
 
 
-def compose_maps(tiles: list[dict], transforms: np.ndarray, size) -> dict:
+BLENDS = ("feather", "poisson")
+"""How the albedo is blended: feathered (the overlapping tiles averaged with weights falling to
+the borders: noise averaged, but detail doubled where registration is off) or gradient-domain
+(:mod:`.poisson`: one tile per pixel, seams mid-overlap, smooth offsets that remove the step
+at each seam: no ghosting, one tile's noise)."""
+
+
+def compose_maps(tiles: list[dict], transforms: np.ndarray, size, blend: str = "feather",
+                 spacing: int = 32) -> dict:
     """Mosaic maps from registered tiles.
 
     Parameters
@@ -104,6 +113,11 @@ def compose_maps(tiles: list[dict], transforms: np.ndarray, size) -> dict:
         Tile-to-mosaic similarities (:func:`.registration.register_tiles`).
     size : (H, W)
         The mosaic's size in pixels.
+    blend : {"feather", "poisson"}
+        The albedo's blending (:data:`BLENDS`); normals are always feathered, masks taken
+        from every tile.
+    spacing : int
+        Node spacing of the Poisson offsets, pixels.
 
     Returns
     -------
@@ -111,7 +125,10 @@ def compose_maps(tiles: list[dict], transforms: np.ndarray, size) -> dict:
     ``seams`` (per overlapping pair: tiles, pixels, mean CIEDE2000, mean normal angle in deg).
     """
     from capture_pipeline.colour.ciede2000 import delta_E_CIE2000
+    from capture_pipeline.mosaic.poisson import labels_from_weights, poisson_blend
 
+    if blend not in BLENDS:
+        raise ValueError(f"blend {blend!r}: choose one of {list(BLENDS)}")
     albedo = [warp_tile(tile["albedo"], t, size) for tile, t in zip(tiles, transforms)]
     gains = exposure_gains(albedo)
     albedo = [a * g for a, g in zip(albedo, gains)]
@@ -129,6 +146,8 @@ def compose_maps(tiles: list[dict], transforms: np.ndarray, size) -> dict:
     mosaic = {"albedo": np.where(covered[..., None], sum(
         np.nan_to_num(a) * w[..., None] for a, w in zip(albedo, weights)) / safe[..., None],
         np.nan), "mask": covered, "gains": gains}
+    if blend == "poisson":
+        mosaic["albedo"] = poisson_blend(albedo, labels_from_weights(weights), spacing)
     if all(n is not None for n in normals):
         summed = sum(n * w[..., None] for n, w in zip(normals, weights))
         length = np.linalg.norm(summed, axis=2, keepdims=True)

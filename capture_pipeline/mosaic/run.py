@@ -4,6 +4,7 @@ The tiles file (YAML or JSON; paths relative to it) lists each tile's maps folde
 photometric-stereo stage's output, :mod:`capture_pipeline.maps`) and where the stand put it::
 
     model: similarity            # or homography, auto
+    blend: feather               # or poisson (the albedo, capture_pipeline.mosaic.poisson)
     tiles:
       - {maps: row0_col0/ps, offset_px: [0, 0]}
       - {maps: row0_col1/ps, offset_px: [5800, 0]}
@@ -46,7 +47,13 @@ def read_tiles_file(path) -> dict:
         if not folder.is_dir():
             raise ValueError(f"{path}: tile {index}: {folder} is not a folder of maps")
         tile["maps"] = folder
-    return {"model": spec.get("model", "similarity"), "tiles": tiles, "path": path}
+    from capture_pipeline.mosaic.compose import BLENDS
+
+    blend = spec.get("blend", "feather")
+    if blend not in BLENDS:
+        raise ValueError(f"{path}: blend {blend!r}: choose one of {list(BLENDS)}")
+    return {"model": spec.get("model", "similarity"), "blend": blend, "tiles": tiles,
+            "path": path}
 
 
 def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
@@ -80,7 +87,7 @@ def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
     shift = np.array([[1, 0, -low[0]], [0, 1, -low[1]], [0, 0, 1]])
     transforms = np.array([shift @ t for t in transforms])
     size = tuple(int(v) for v in np.ceil(placed.max(axis=0) - low)[::-1])
-    mosaic = compose_maps(maps, transforms, size)
+    mosaic = compose_maps(maps, transforms, size, blend=spec["blend"])
     out.mkdir(parents=True, exist_ok=True)
     write_map(out, "albedo", mosaic["albedo"], pitch_mm=pitch)
     write_map(out, "mask", mosaic["mask"], pitch_mm=pitch)
@@ -96,7 +103,10 @@ def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
               "registration_rms_px": registration["rms_px"], "pairs": registration["pairs"],
               "skipped_pairs": registration["skipped"], "exposure_gains":
               mosaic["gains"].tolist(), "seams": mosaic["seams"], "maps": written,
-              "transforms": transforms.tolist(), "blend": "feathered (distance to the border)"}
+              "transforms": transforms.tolist(), "blend": {
+                  "feather": "feathered (distance to the border)",
+                  "poisson": "albedo gradient-domain (multi-spline Poisson), normals feathered"}[
+                  spec["blend"]]}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report
 
