@@ -391,6 +391,30 @@ def _cmd_capture_align(args) -> int:
     return 0
 
 
+def _cmd_capture_view(args) -> int:
+    from pathlib import Path
+
+    from capture_pipeline.mosaic.deepzoom import VIEWER, serve
+
+    folder = Path(args.folder)
+    folder = folder / "deepzoom" if (folder / "deepzoom" / VIEWER).is_file() else folder
+    if not (folder / VIEWER).is_file():
+        raise SceneError(f"{args.folder}: no {VIEWER} (nor deepzoom/{VIEWER}); give a "
+                         "`lightsim capture mosaic` output folder")
+    try:
+        server = serve(folder, args.port)
+    except OSError as error:
+        raise SceneError(f"--port {args.port}: {error.strerror}; choose another port") from None
+    print(f"http://127.0.0.1:{server.server_address[1]}/{VIEWER}  (Ctrl-C stops)")
+    try:
+        server.serve_forever()
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.server_close()
+    return 0
+
+
 def _cmd_capture_synthesize(args) -> int:
     from pathlib import Path
 
@@ -642,6 +666,11 @@ def build_parser() -> argparse.ArgumentParser:
     align.add_argument("--frame-units", default="mm", choices=("mm", "cm", "m"))
     align.add_argument("--force", action="store_true")
     align.set_defaults(func=_cmd_capture_align)
+    view = capture.add_parser("view", help="serve a mosaic's Deep Zoom viewer over http "
+                              "(pan, zoom, relight)")
+    view.add_argument("folder", help="a `capture mosaic` output (or its deepzoom/)")
+    view.add_argument("--port", type=int, default=8000)
+    view.set_defaults(func=_cmd_capture_view)
     synthesize = capture.add_parser("synthesize", help="render a capture session of a synthetic "
                                     "painted panel (frames, rig.json, session.yaml, truth/)")
     synthesize.add_argument("--out", required=True)

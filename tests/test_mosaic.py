@@ -1,6 +1,9 @@
 """Tile registration (capture_pipeline.mosaic) on tiles cut from a synthetic painted panel with
 known similarities, as a stand with a slightly rotating, refocusing camera would shoot them."""
 
+import shutil
+import time
+
 import numpy as np
 import pytest
 
@@ -154,24 +157,22 @@ def test_maps_are_composed_by_their_meaning():
     assert rms < 0.05 * np.ptp(relief)     # measured 0.0005 mm on 0.4 mm strokes
 
 
-def test_capture_mosaic_writes_the_contract_and_a_seam_picture(tmp_path, capsys):
-    """`lightsim capture mosaic TILES.yaml`: six tiles' maps folders (written through the map
-    contract with their pitch) to mosaic albedo, normal, mask and depth (mm: the pitch carried),
-    the report's seams below 0.5 CIEDE2000, and seams.png; a tiles file without offsets is a
-    clear error."""
-    import json
+@pytest.fixture(scope="module")
+def mosaic_run(tmp_path_factory):
+    """Six tiles' maps folders written through the map contract (pitch 0.25 mm) and their
+    mosaic made by ``lightsim capture mosaic``; the painting and the tiles file's lines."""
+    import cv2
 
-    from capture_pipeline.maps import read_map, write_map
+    from capture_pipeline.maps import write_map
     from capture_pipeline.mosaic import rotate_normals
     from capture_pipeline.synthetic import _normals_of, painted_panel
     from lightsim.cli import main
 
+    tmp_path = tmp_path_factory.mktemp("mosaic")
     painting = _painting()
     _, relief = painted_panel(640, 960, 0.25, strokes=120, seed=0)
     normals = _normals_of(relief, 0.25)
     tiles, offsets, truths = _tiles(painting)
-    import cv2
-
     lines = ["model: similarity", "tiles:"]
     for k, (tile, truth) in enumerate(zip(tiles, truths)):
         seen = cv2.warpAffine(normals.astype(np.float32), truth[:2], tile.shape[1::-1],
@@ -183,6 +184,24 @@ def test_capture_mosaic_writes_the_contract_and_a_seam_picture(tmp_path, capsys)
     (tmp_path / "tiles.yaml").write_text("\n".join(lines) + "\n")
     out = tmp_path / "mosaic"
     assert main(["capture", "mosaic", str(tmp_path / "tiles.yaml"), "--out", str(out)]) == 0
+    return {"folder": tmp_path, "out": out, "painting": painting, "lines": lines}
+
+
+def test_capture_mosaic_writes_the_contract_and_a_seam_picture(mosaic_run, tmp_path, capsys):
+    """`lightsim capture mosaic TILES.yaml`: six tiles' maps folders (written through the map
+    contract with their pitch) to mosaic albedo, normal, mask and depth (mm: the pitch carried),
+    the report's seams below 0.5 CIEDE2000, seams.png, pyramidal TIFFs and a Deep Zoom folder;
+    the same tiles blended in the gradient domain; a tiles file without offsets or with an
+    unknown blend is a clear error."""
+    import json
+
+    import tifffile
+
+    from capture_pipeline.maps import read_map
+    from lightsim.cli import main
+
+    painting, lines, out = mosaic_run["painting"], mosaic_run["lines"], mosaic_run["out"]
+    folder = mosaic_run["folder"]
     report = json.loads((out / "report.json").read_text())
     assert report["maps"] == ["albedo", "mask", "normal", "depth"]
     assert all(seam["delta_e2000"] < 0.5 for seam in report["seams"])
@@ -194,13 +213,17 @@ def test_capture_mosaic_writes_the_contract_and_a_seam_picture(tmp_path, capsys)
     np.testing.assert_allclose(np.median(window / painting[40:300, 40:440], axis=(0, 1)), 1.0,
                                atol=0.01)
     assert (out / "seams.png").stat().st_size > 20_000
-    (tmp_path / "bad.yaml").write_text("tiles:\n  - {maps: tile0}\n  - {maps: tile1}\n")
-    assert main(["capture", "mosaic", str(tmp_path / "bad.yaml"), "--out",
+    with tifffile.TiffFile(out / "albedo.tif") as tiff:       # tiled, with its reductions
+        assert tiff.pages[0].is_tiled and tiff.pages[0].shape[:2] == albedo.shape[:2]
+        assert len(tiff.pages) >= 3
+    assert (out / "deepzoom" / "viewer.html").is_file() and report["viewer"]
+    (folder / "bad.yaml").write_text("tiles:\n  - {maps: tile0}\n  - {maps: tile1}\n")
+    assert main(["capture", "mosaic", str(folder / "bad.yaml"), "--out",
                  str(tmp_path / "x")]) == 2
     assert "needs 'maps' (a folder) and 'offset_px'" in capsys.readouterr().err
     # the same tiles blended in the gradient domain; an unknown blend named
-    (tmp_path / "tiles.yaml").write_text("blend: poisson\n" + "\n".join(lines) + "\n")
-    assert main(["capture", "mosaic", str(tmp_path / "tiles.yaml"), "--out",
+    (folder / "poisson.yaml").write_text("blend: poisson\n" + "\n".join(lines) + "\n")
+    assert main(["capture", "mosaic", str(folder / "poisson.yaml"), "--out",
                  str(tmp_path / "poisson")]) == 0
     report = json.loads((tmp_path / "poisson" / "report.json").read_text())
     assert report["blend"].startswith("albedo gradient-domain")
@@ -208,8 +231,8 @@ def test_capture_mosaic_writes_the_contract_and_a_seam_picture(tmp_path, capsys)
     window = albedo[ty + 40:ty + 300, tx + 40:tx + 440]
     np.testing.assert_allclose(np.median(window / painting[40:300, 40:440], axis=(0, 1)), 1.0,
                                atol=0.01)
-    (tmp_path / "typo.yaml").write_text("blend: posson\n" + "\n".join(lines[1:]) + "\n")
-    assert main(["capture", "mosaic", str(tmp_path / "typo.yaml"), "--out",
+    (folder / "typo.yaml").write_text("blend: posson\n" + "\n".join(lines[1:]) + "\n")
+    assert main(["capture", "mosaic", str(folder / "typo.yaml"), "--out",
                  str(tmp_path / "y")]) == 2
     assert "blend 'posson'" in capsys.readouterr().err
 
@@ -281,3 +304,154 @@ def test_mosaic_psnr_in_the_overlaps_with_vignetting_noise_and_exposure(blend):
     psnr = 10 * np.log10(painting.max() ** 2 / np.mean(error ** 2))
     print(f"{blend}: PSNR {psnr:.2f} dB over {overlap.mean():.0%} of the mosaic")
     assert psnr > 40.0
+
+
+def _relit_reference(albedo8, normal8, light, alpha=0.2):
+    """The viewer's relighting in numpy: Lambert on the decoded albedo plus a GGX lobe with
+    Smith masking and Schlick's Fresnel (F0 0.04), light of irradiance pi, viewer along +z."""
+    from lightsim.display import srgb_decode, srgb_encode
+
+    a = srgb_decode(albedo8[..., :3] / 255.0)
+    n = normal8 / 255.0 * 2 - 1
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    light = np.asarray(light, float)
+    half = light + [0, 0, 1]
+    half /= np.linalg.norm(half)
+    ndl, ndv, ndh = n @ light, n[..., 2], n @ half
+    a2 = alpha ** 2
+    d = a2 / (np.pi * (ndh ** 2 * (a2 - 1) + 1) ** 2)
+    fresnel = 0.04 + 0.96 * (1 - light @ half) ** 5
+
+    def g1(x):
+        return 2 * x / (x + np.sqrt(a2 + (1 - a2) * x * x))
+
+    lit = (ndl > 0) & (ndv > 0)
+    specular = np.where(lit, np.pi * d * fresnel * g1(np.maximum(ndl, 1e-9)) * g1(
+        np.maximum(ndv, 1e-9)) / (4 * np.maximum(ndv, 1e-9)), 0.0)
+    value = a * np.maximum(ndl, 0)[..., None] + specular[..., None]
+    return np.round(srgb_encode(value) * 255)
+
+
+def test_deep_zoom_viewer_pans_zooms_and_relights_in_a_real_browser(mosaic_run, tmp_path):
+    """The mosaic's ``deepzoom/viewer.html`` served over http to headless Chromium: fitted to
+    the window it asks only for tiles of a coarser level; zoomed in near a corner it fetches
+    only the full-resolution tile in view; real wheel events zoom it to the full-resolution
+    level; at 1:1 its albedo pixels
+    are the mosaic's, and its relit pixels are Lambert + GGX of the albedo and normal maps
+    computed in numpy (within 2 of 255); a drag pans it by the dragged distance; the light
+    disc moves the light and the shading with it."""
+    import threading
+    import xml.etree.ElementTree as ElementTree
+
+    webdriver = pytest.importorskip("selenium.webdriver")
+    from selenium.webdriver.chrome.service import Service
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.actions.wheel_input import ScrollOrigin
+    from selenium.webdriver.common.by import By
+
+    from capture_pipeline.maps import read_map
+    from capture_pipeline.mosaic.deepzoom import encode_layers, serve
+
+    chromium, driver_path = shutil.which("chromium"), shutil.which("chromedriver")
+    if chromium is None or driver_path is None:
+        pytest.fail("chromium and chromedriver are missing: the Makefile bootstrap installs "
+                    "Debian's chromium and chromium-driver")
+    out = mosaic_run["out"]
+    mosaic = {"albedo": read_map(out, "albedo")[0], "normal": read_map(out, "normal")[0],
+              "mask": read_map(out, "mask")[0].astype(bool)}
+    layers = encode_layers(mosaic)
+    h, w = layers["albedo"].shape[:2]
+    descriptor = ElementTree.parse(out / "deepzoom" / "albedo.dzi").getroot()
+    size = descriptor.find("{http://schemas.microsoft.com/deepzoom/2008}Size")
+    assert (int(size.get("Width")), int(size.get("Height"))) == (w, h)
+    top = int(np.ceil(np.log2(max(w, h))))
+    assert sorted(int(p.name) for p in (out / "deepzoom" / "albedo_files").iterdir()
+                  if p.is_dir()) == list(range(top + 1))
+    assert len(list((out / "deepzoom" / "albedo_files" / str(top)).glob("*.png"))) == \
+        int(np.ceil(w / 256) * np.ceil(h / 256))
+    server = serve(out / "deepzoom", 0)
+    threading.Thread(target=server.serve_forever, daemon=True).start()
+    options = webdriver.ChromeOptions()
+    options.binary_location = chromium
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update",
+                 f"--user-data-dir={tmp_path / 'profile'}", "--window-size=640,520"):
+        options.add_argument(flag)
+    browser = webdriver.Chrome(service=Service(executable_path=driver_path), options=options)
+
+    def settle():
+        for _ in range(200):
+            if browser.execute_script("return window.viewer && window.viewer.idle()"):
+                return browser.execute_script("return window.viewer.state()")
+            time.sleep(0.05)
+        raise AssertionError("the viewer never finished loading its tiles")
+
+    def requested_levels():
+        names = browser.execute_script(
+            "return performance.getEntriesByType('resource').map(e => e.name)")
+        return {int(n.split("_files/")[1].split("/")[0]) for n in names if "_files/" in n}
+
+    try:
+        browser.get(f"http://127.0.0.1:{server.server_address[1]}/viewer.html")
+        state = settle()
+        browser.save_screenshot(str(tmp_path / "fitted.png"))
+        assert state["level"] < top and top not in requested_levels()
+        # a jump to 4:1 near the top-left corner: of the full-resolution level, only the
+        # one tile in view is fetched
+        browser.execute_script("performance.clearResourceTimings(); viewer.setView(4, 100, 100)")
+        settle()
+        fetched = {n.split("_files/")[1] for n in browser.execute_script(
+            "return performance.getEntriesByType('resource').map(e => e.name)")
+            if "_files/" in n}
+        assert {f for f in fetched if f.startswith(f"{top}/")} == {f"{top}/0_0.png"}
+        # from the fitted view, a real mouse wheel zooms in to the full-resolution level
+        browser.execute_script("viewer.fit()")
+        settle()
+        canvas = browser.find_element(By.ID, "view")
+        for _ in range(6):
+            ActionChains(browser).scroll_from_origin(ScrollOrigin.from_element(canvas), 0,
+                                                     -240).perform()
+        state = settle()
+        assert state["level"] == top and state["scale"] > 1.0
+        # 1:1, the view's centre on whole pixels: canvas pixel (x, y) is mosaic pixel (X, Y)
+        half_w, half_h = state["width"] / 2, state["height"] / 2
+        cx, cy = 480 + half_w % 1, 270 + half_h % 1
+        browser.execute_script(f"viewer.setView(1, {cx}, {cy})")
+        settle()
+        rng = np.random.default_rng(0)
+        points = [(int(x), int(y)) for x, y in zip(rng.integers(20, state["width"] - 20, 24),
+                                                   rng.integers(20, state["height"] - 20, 24))]
+        points = [(x, y) for x, y in points if mosaic["mask"][int(y - half_h + cy),
+                                                                int(x - half_w + cx)]]
+
+        def seen(x, y):
+            return browser.execute_script(f"return viewer.pixel({x}, {y})")[:3]
+
+        for x, y in points:
+            expected = layers["albedo"][int(y - half_h + cy), int(x - half_w + cx), :3]
+            assert np.abs(np.array(seen(x, y)) - expected).max() <= 1
+        browser.execute_script("viewer.setLayer('relit'); viewer.setLight(-0.9, 0.2)")
+        settle()
+        light = np.array(browser.execute_script("return viewer.state().light"))
+        for x, y in points:
+            X, Y = int(x - half_w + cx), int(y - half_h + cy)
+            expected = _relit_reference(layers["albedo"][Y, X], layers["normal"][Y, X]
+                                        .astype(float), light)
+            assert np.abs(np.array(seen(x, y)) - expected).max() <= 2, (x, y)
+        browser.save_screenshot(str(tmp_path / "relit.png"))
+        # the light disc, dragged from its centre to its right: light from the right
+        disc = browser.find_element(By.ID, "light")
+        before = [seen(x, y) for x, y in points]
+        ActionChains(browser).move_to_element(disc).click_and_hold().move_by_offset(
+            45, 0).release().perform()
+        state = settle()
+        assert state["light"][0] > 0.6 and abs(state["light"][1]) < 0.1
+        assert [seen(x, y) for x, y in points] != before
+        # a drag pans by the dragged distance
+        ActionChains(browser).move_to_element(canvas).click_and_hold().move_by_offset(
+            -100, 0).release().perform()
+        state = settle()
+        assert abs(state["cx"] - (cx + 100)) < 1.0 and abs(state["cy"] - cy) < 1.0
+    finally:
+        browser.quit()
+        server.shutdown()

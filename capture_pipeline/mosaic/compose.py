@@ -1,12 +1,13 @@
 """Composing registered tiles into mosaic maps, each map by its meaning.
 
-* albedo, roughness, specular: resampled (bicubic) into the mosaic; before blending, each
+* albedo: resampled (bicubic) into the mosaic; before blending, each
   tile's albedo is scaled per channel by the exposure gain that matches it to the mosaic in
   their overlaps (gains solved jointly by least squares in log, tile 0 fixed), so a lamp that
   dimmed between frames leaves no step;
 * normals: resampled, then rotated by the tile's own turn in the image plane (a similarity's
   rotation about the viewing axis; image rows run down, so an image-plane turn of +theta turns
   a camera-frame normal by -theta about z) and renormalised;
+* roughness and specular: resampled and feathered, without gains;
 * masks: nearest neighbour.
 
 Tiles are blended with feathering weights (the distance to the tile's border, Burt and Adelson
@@ -107,8 +108,9 @@ def compose_maps(tiles: list[dict], transforms: np.ndarray, size, blend: str = "
     Parameters
     ----------
     tiles : list of dict
-        Each tile's maps: ``albedo`` (H, W, 3) required, ``normal`` (H, W, 3) and ``mask``
-        (H, W) optional (contract names, :mod:`capture_pipeline.maps`).
+        Each tile's maps: ``albedo`` (H, W, 3) required, ``normal`` (H, W, 3), ``mask``,
+        ``roughness`` and ``specular`` (H, W) optional (contract names,
+        :mod:`capture_pipeline.maps`).
     transforms : (n, 3, 3)
         Tile-to-mosaic similarities (:func:`.registration.register_tiles`).
     size : (H, W)
@@ -121,7 +123,8 @@ def compose_maps(tiles: list[dict], transforms: np.ndarray, size, blend: str = "
 
     Returns
     -------
-    dict : the mosaic ``albedo``, ``normal``, ``mask`` (covered pixels), ``gains`` (n, 3) and
+    dict : the mosaic ``albedo``, ``normal``, ``roughness``, ``specular`` (those the tiles
+    all have), ``mask`` (covered pixels), ``gains`` (n, 3) and
     ``seams`` (per overlapping pair: tiles, pixels, mean CIEDE2000, mean normal angle in deg).
     """
     from capture_pipeline.colour.ciede2000 import delta_E_CIE2000
@@ -148,6 +151,12 @@ def compose_maps(tiles: list[dict], transforms: np.ndarray, size, blend: str = "
         np.nan), "mask": covered, "gains": gains}
     if blend == "poisson":
         mosaic["albedo"] = poisson_blend(albedo, labels_from_weights(weights), spacing)
+    for name in ("roughness", "specular"):          # scalar maps: feathered, no gain
+        if all(name in tile for tile in tiles):
+            warped = [np.nan_to_num(warp_tile(tile[name], t, size))
+                      for tile, t in zip(tiles, transforms)]
+            mosaic[name] = np.where(covered, sum(v * w for v, w in zip(warped, weights)) / safe,
+                                    np.nan)
     if all(n is not None for n in normals):
         summed = sum(n * w[..., None] for n, w in zip(normals, weights))
         length = np.linalg.norm(summed, axis=2, keepdims=True)

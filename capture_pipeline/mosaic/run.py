@@ -9,10 +9,12 @@ photometric-stereo stage's output, :mod:`capture_pipeline.maps`) and where the s
       - {maps: row0_col0/ps, offset_px: [0, 0]}
       - {maps: row0_col1/ps, offset_px: [5800, 0]}
 
-Written in ``DIR`` through the map contract: ``albedo``, ``normal``, ``mask`` and ``depth``
-(re-integrated from the mosaic's normals, in mm when the tiles declare their pitch), with
-``report.json`` (pairs, seams, exposure gains, registration RMS) and ``seams.png`` (the mosaic
-with each tile's outline and each seam's CIEDE2000).
+Written in ``DIR`` through the map contract: ``albedo``, ``normal``, ``mask``, ``roughness``
+and ``specular`` (those every tile has) and ``depth`` (re-integrated from the mosaic's normals,
+in mm when the tiles declare their pitch), with ``report.json`` (pairs, seams, exposure gains,
+registration RMS), ``seams.png`` (the mosaic with each tile's outline and each seam's
+CIEDE2000), ``albedo.tif`` and ``normal.tif`` (tiled pyramidal TIFF, 8-bit, for image servers)
+and ``deepzoom/`` (Deep Zoom pyramids and ``viewer.html``, :mod:`.deepzoom`).
 """
 
 from __future__ import annotations
@@ -58,7 +60,9 @@ def read_tiles_file(path) -> dict:
 
 def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
     """Register, compose and write the mosaic; returns the report."""
+    from capture_pipeline.asset.pyramid import write_pyramidal_tiff
     from capture_pipeline.maps import find_map, read_map, write_map
+    from capture_pipeline.mosaic.deepzoom import encode_layers, write_deep_zoom
     from capture_pipeline.mosaic.compose import compose_maps, mosaic_depth
     from capture_pipeline.mosaic.registration import register_tiles
     from lightsim.atomic import write_text_atomic
@@ -72,7 +76,7 @@ def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
         albedo, meta = read_map(tile["maps"], "albedo", pitch_mm=pitch)
         pitch = pitch or meta.get("pixel_pitch_mm")
         entry = {"albedo": albedo}
-        for name in ("normal", "mask"):
+        for name in ("normal", "mask", "roughness", "specular"):
             if find_map(tile["maps"], name) is not None:
                 entry[name] = read_map(tile["maps"], name, shape=albedo.shape, pitch_mm=pitch,
                                        against="the tile's albedo")[0]
@@ -97,7 +101,16 @@ def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
         depth = mosaic_depth(mosaic, pitch or 1.0)
         write_map(out, "depth", depth, units="mm" if pitch else "px", pitch_mm=pitch)
         written += ["normal", "depth"]
+    for name in ("roughness", "specular"):
+        if name in mosaic:
+            write_map(out, name, mosaic[name], pitch_mm=pitch)
+            written.append(name)
     _seam_picture(out / "seams.png", mosaic, transforms, (h, w))
+    layers = encode_layers(mosaic)
+    for name in ("albedo", "normal"):              # gigapixel maps for image servers
+        if name in layers:
+            write_pyramidal_tiff(out / f"{name}.tif", layers[name])
+    viewer = write_deep_zoom(out, mosaic, pitch, title=f"Mosaic of {len(maps)} tiles")
     report = {"tiles": [str(t["maps"]) for t in spec["tiles"]], "size_px": [size[1], size[0]],
               "pixel_pitch_mm": pitch, "model": spec["model"],
               "registration_rms_px": registration["rms_px"], "pairs": registration["pairs"],
@@ -106,7 +119,7 @@ def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
               "transforms": transforms.tolist(), "blend": {
                   "feather": "feathered (distance to the border)",
                   "poisson": "albedo gradient-domain (multi-spline Poisson), normals feathered"}[
-                  spec["blend"]]}
+                  spec["blend"]], "viewer": str(viewer)}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report
 
