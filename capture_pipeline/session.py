@@ -4,7 +4,11 @@ A session file (YAML or JSON; paths relative to it) names the painting and its c
 
     painting: {title: "Alfonso I d'Este", size_mm: [984, 1270], support: canvas}
     rig: rig.json                 # a rig manifest (capture_pipeline.ps.manifest), or
-    # dataset: diligent/          # a DiLiGenT-layout folder (distant lights)
+    # dataset: diligent/          # a DiLiGenT-layout folder (distant lights), or
+    # tiles:                      # a painting shot in tiles, each a rig or a dataset
+    #   - {rig: tile_00/rig.json, offset_px: [0, 0]}
+    #   - {rig: tile_01/rig.json, offset_px: [5800, 0]}
+    # mosaic: {model: similarity, blend: feather}
     flat: flat/                   # optional: flat-target frames, one per light
     photometric_stereo: {method: near, materials: 1, memory: 6GB, flat_mode: radiometric}
     integration: {method: lsq}
@@ -15,7 +19,9 @@ and the stages (:data:`STAGES`) run in order, each into its own folder of ``DIR`
 one per frame], circle: [cx, cy, r]}``: the light directions from a mirror ball), ``colour``
 (when the session has ``colour: {chart: chart.tiff, corners:
 [[x, y] x 4], transfer: linear}``: a profile from the chart, the frames through it into linear
-sRGB), ``ps`` (photometric stereo), ``integration`` (depth), ``asset`` (USD and
+sRGB), ``ps`` (photometric stereo; of each tile into ``ps/tile_KK/`` when the session has
+tiles), ``mosaic`` (the tiles' maps registered and composed, :mod:`capture_pipeline.mosaic`;
+only with tiles), ``integration`` (depth, of the mosaic's normals with tiles), ``asset`` (USD and
 glTF), ``preview`` (a sheet of albedo, normals, shaded relief and the asset's thumbnail). The
 maps pass between them through :mod:`capture_pipeline.maps`.
 
@@ -39,8 +45,8 @@ import numpy as np
 
 __all__ = ["STAGES", "StageError", "read_session", "run_session"]
 
-SESSION_KEYS = {"painting", "rig", "dataset", "lights", "flat", "colour",
-                "photometric_stereo", "integration", "asset"}
+SESSION_KEYS = {"painting", "rig", "dataset", "tiles", "lights", "flat", "colour",
+                "photometric_stereo", "mosaic", "integration", "asset"}
 
 
 class StageError(ValueError):
@@ -82,9 +88,12 @@ def read_session(path) -> dict:
 
     if painting.get("support") not in IOR_BY_SUPPORT:
         _fail(path, f"painting.support must be one of {sorted(IOR_BY_SUPPORT)}")
-    if ("rig" in session) == ("dataset" in session):
-        _fail(path, "give one of 'rig' (a rig manifest) or 'dataset' (a DiLiGenT folder)")
-    for key in ("colour", "photometric_stereo", "integration", "asset"):
+    if "tiles" in session:
+        resolved_tiles = _read_tiles(path, session)
+    elif ("rig" in session) == ("dataset" in session):
+        _fail(path, "give one of 'rig' (a rig manifest), 'dataset' (a DiLiGenT folder) or "
+                    "'tiles' (several captures of one painting, each a rig or a dataset)")
+    for key in ("colour", "photometric_stereo", "mosaic", "integration", "asset"):
         if not isinstance(session.get(key, {}), dict):
             _fail(path, f"'{key}' must be a mapping of options")
     resolved = dict(session, painting={**painting, "size_mm": size})
@@ -99,8 +108,12 @@ def read_session(path) -> dict:
         if missing:
             _fail(path, f"lights.chrome_sphere: {missing[0]} does not exist")
         resolved["lights"] = {**lights, "chrome_sphere": [str(p) for p in spheres]}
+    if "tiles" in session:
+        resolved["tiles"] = resolved_tiles
     if "colour" in session:
-        if "rig" not in session or "chart" not in session["colour"]:
+        rigs = "rig" in session or ("tiles" in session and all("rig" in t for t in
+                                                                resolved_tiles))
+        if not rigs or "chart" not in session["colour"]:
             _fail(path, "a colour stage needs 'rig' (its frames) and colour.chart (a "
                         "ColorChecker Classic shot with the same camera)")
         chart = (path.parent / str(session["colour"]["chart"])).resolve()
@@ -115,6 +128,55 @@ def read_session(path) -> dict:
             resolved[key] = str(target)
     resolved["path"] = str(path.resolve())
     return resolved
+
+
+def _read_tiles(path: Path, session: dict) -> list:
+    """The session's tiles, each ``{rig: FILE}`` or ``{dataset: FOLDER}`` with ``offset_px:
+    [x, y]`` (where the stand put it), paths made absolute."""
+    from capture_pipeline.mosaic.compose import BLENDS
+    from capture_pipeline.mosaic.registration import MODELS
+
+    tiles = session["tiles"]
+    if "rig" in session or "dataset" in session or "lights" in session:
+        _fail(path, "with 'tiles', give each tile its 'rig' or 'dataset' (and no top-level "
+                    "'rig', 'dataset' or 'lights')")
+    if not isinstance(tiles, list) or len(tiles) < 2:
+        _fail(path, "'tiles' must list at least two captures: {rig: FILE, offset_px: [x, y]}")
+    resolved = []
+    for index, tile in enumerate(tiles):
+        if not isinstance(tile, dict) or ("rig" in tile) == ("dataset" in tile):
+            _fail(path, f"tile {index}: give one of 'rig' or 'dataset', and 'offset_px'")
+        try:
+            offset = [float(v) for v in tile.get("offset_px")]
+        except (TypeError, ValueError):
+            offset = []
+        if len(offset) != 2:
+            _fail(path, f"tile {index}: 'offset_px' must be [x, y], the stand's offset in "
+                        "pixels of the first tile")
+        kind = "rig" if "rig" in tile else "dataset"
+        target = (path.parent / str(tile[kind])).resolve()
+        if not target.exists():
+            _fail(path, f"tile {index}: {kind}: {target} does not exist")
+        resolved.append({kind: str(target), "offset_px": offset})
+    options = session.get("mosaic", {})
+    if isinstance(options, dict):
+        if options.get("model", "similarity") not in MODELS:
+            _fail(path, f"mosaic.model: choose one of {sorted(MODELS)}")
+        if options.get("blend", "feather") not in BLENDS:
+            _fail(path, f"mosaic.blend: choose one of {list(BLENDS)}")
+    return resolved
+
+
+def _captures(session: dict) -> list:
+    """(subfolder, capture) per capture: one ("", session) or one per tile."""
+    if "tiles" in session:
+        return [(f"tile_{k:02d}", tile) for k, tile in enumerate(session["tiles"])]
+    return [("", session)]
+
+
+def _maps_stage(session: dict) -> str:
+    """The stage whose folder holds the painting's maps: the mosaic of tiles, or ps."""
+    return "mosaic" if "tiles" in session else "ps"
 
 
 def _file_digest(path: Path, hasher) -> None:
@@ -138,15 +200,18 @@ def _inputs_digest(paths) -> str:
 
 
 def _capture_inputs(session: dict) -> list:
-    if "rig" in session:
-        from capture_pipeline.ps.manifest import manifest_layout
+    from capture_pipeline.ps.manifest import manifest_layout
 
-        layout = manifest_layout(session["rig"])
-        files = [session["rig"]] + [str(Path(layout["folder"]) / n) for n in layout["names"]]
-        if layout.get("mask_path"):
-            files.append(str(layout["mask_path"]))
-    else:
-        files = [session["dataset"]]
+    files = []
+    for _, capture in _captures(session):
+        if "rig" in capture:
+            layout = manifest_layout(capture["rig"])
+            files += [capture["rig"]] + [str(Path(layout["folder"]) / n)
+                                         for n in layout["names"]]
+            if layout.get("mask_path"):
+                files.append(str(layout["mask_path"]))
+        else:
+            files.append(capture["dataset"])
     files += [session["colour"]["chart"]] if "colour" in session else []
     files += session["lights"]["chrome_sphere"] if "lights" in session else []
     return files + ([session["flat"]] if session.get("flat") else [])
@@ -180,32 +245,38 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
     white_srgb = to_space(apply_profile(white_raw[None], profile), "srgb")[0][0]
     gain = float(white_srgb.mean() / white_raw.mean())
 
-    layout = manifest_layout(session["rig"])
-    frames = [Path(layout["folder"]) / name for name in layout["names"]]
-
     def corrected(path):
         raw, _, _ = read_linear(path, "full", transfer)
         return to_space(apply_profile(raw, profile), "srgb")[0]
 
-    brightest = max(float(corrected(path).max()) for path in frames)   # a first pass
+    captures = []
+    for name, capture in _captures(session):
+        layout = manifest_layout(capture["rig"])
+        captures.append((folder / name, capture["rig"],
+                         [Path(layout["folder"]) / n for n in layout["names"]]))
+    # one scale for every frame of every tile, so the tiles keep their relative exposure
+    brightest = max(float(corrected(path).max()) for _, _, frames in captures
+                    for path in frames)
     scale = 1.0 / max(brightest, 1e-12)
-    (folder / "frames").mkdir(parents=True, exist_ok=True)
-    for path in frames:
-        pixels = np.clip(corrected(path) * scale, 0.0, 1.0)
-        write_png(folder / "frames" / f"{path.stem}.png",
-                  np.round(pixels * 65535).astype(np.uint16))
-    manifest = read_manifest_file(session["rig"])
     factor = gain * scale
-    for entry in manifest["images"]:
-        entry["file"] = f"frames/{Path(entry['file']).stem}.png"
-        for led in entry["leds"]:
-            led["intensity"] = [v * factor for v in led.get("intensity", [1.0, 1.0, 1.0])]
-    if manifest.get("mask"):
-        manifest["mask"] = str(Path(session["rig"]).parent / manifest["mask"])
-    write_text_atomic(folder / "rig.json", json.dumps(manifest, indent=1) + "\n")
+    for target, rig, frames in captures:
+        (target / "frames").mkdir(parents=True, exist_ok=True)
+        for path in frames:
+            pixels = np.clip(corrected(path) * scale, 0.0, 1.0)
+            write_png(target / "frames" / f"{path.stem}.png",
+                      np.round(pixels * 65535).astype(np.uint16))
+        manifest = read_manifest_file(rig)
+        for entry in manifest["images"]:
+            entry["file"] = f"frames/{Path(entry['file']).stem}.png"
+            for led in entry["leds"]:
+                led["intensity"] = [v * factor for v in led.get("intensity", [1.0, 1.0, 1.0])]
+        if manifest.get("mask"):
+            manifest["mask"] = str(Path(rig).parent / manifest["mask"])
+        write_text_atomic(target / "rig.json", json.dumps(manifest, indent=1) + "\n")
     summary = {"chart": options["chart"], "profile": str(folder / "profile.json"),
                "model": profile["model"], "chart_delta_e2000": report["delta_e2000"][profile["model"]],
-               "frames": len(frames), "space": "linear sRGB (D65, Bradford from D50)",
+               "frames": sum(len(frames) for _, _, frames in captures),
+               "space": "linear sRGB (D65, Bradford from D50)",
                "white_patch_gain": gain, "frame_scale": scale,
                "led_intensity_factor": factor}
     write_text_atomic(folder / "colour.json", json.dumps(summary, indent=2) + "\n")
@@ -256,31 +327,63 @@ def _stage_lights(session, folder: Path, progress: bool) -> dict:
 
 
 def _stage_ps(session, folder: Path, progress: bool) -> dict:
+    """Photometric stereo of the capture, or of each tile into ``tile_KK/`` (a tile already
+    finished is kept, so an interrupted stage resumes from the next)."""
     from capture_pipeline.asset.painting import IOR_BY_SUPPORT
     from capture_pipeline.ps.io import run_photometric_stereo
+    from lightsim.atomic import write_text_atomic
 
-    options = {"method": "near" if "rig" in session else "robust",
-               **session.get("photometric_stereo", {})}
     support = session["painting"]["support"]
-    dataset = (str(folder.parent / "colour" / "rig.json") if "colour" in session
-               else str(folder.parent / "lights") if "lights" in session
-               else session.get("rig") or session["dataset"])
-    return run_photometric_stereo(
-        dataset, folder, options["method"], force=False,
-        flat=session.get("flat"), flat_mode=options.get("flat_mode", "radiometric"),
-        ior=float(options.get("ior", session["painting"].get("ior", IOR_BY_SUPPORT[support]))),
-        memory=options.get("memory", "6GB"), progress=progress,
-        materials=int(options.get("materials", 1)))
+    reports = []
+    for name, capture in _captures(session):
+        options = {"method": "near" if "rig" in capture else "robust",
+                   **session.get("photometric_stereo", {})}
+        dataset = (str(folder.parent / "colour" / name / "rig.json") if "colour" in session
+                   else str(folder.parent / "lights") if "lights" in session
+                   else capture.get("rig") or capture["dataset"])
+        target = folder / name
+        if name and (target / "report.json").is_file():
+            reports.append(json.loads((target / "report.json").read_text()))
+            continue
+        reports.append(run_photometric_stereo(
+            dataset, target, options["method"], force=False,
+            flat=session.get("flat"), flat_mode=options.get("flat_mode", "radiometric"),
+            ior=float(options.get("ior", session["painting"].get("ior",
+                                                                 IOR_BY_SUPPORT[support]))),
+            memory=options.get("memory", "6GB"), progress=progress,
+            materials=int(options.get("materials", 1))))
+    if "tiles" not in session:
+        return reports[0]
+    summary = {"tiles": [str(folder / name) for name, _ in _captures(session)],
+               "pixels": int(sum(r["pixels"] for r in reports)),
+               "mean_residual": float(np.mean([r["mean_residual"] for r in reports]))}
+    write_text_atomic(folder / "report.json", json.dumps(summary, indent=2) + "\n")
+    return summary
+
+
+def _stage_mosaic(session, folder: Path, progress: bool) -> dict:
+    """The tiles' maps registered and composed (:mod:`capture_pipeline.mosaic.run`); the depth
+    is left to the integration stage, with the session's options."""
+    from capture_pipeline.mosaic.run import mosaic_files
+    from lightsim.atomic import write_text_atomic
+
+    options = {"model": "similarity", "blend": "feather", **session.get("mosaic", {})}
+    ps = folder.parent / "ps"
+    tiles = {"model": options["model"], "blend": options["blend"],
+             "tiles": [{"maps": str(ps / name), "offset_px": capture["offset_px"]}
+                       for name, capture in _captures(session)]}
+    write_text_atomic(folder / "tiles.json", json.dumps(tiles, indent=2) + "\n")
+    return mosaic_files(folder / "tiles.json", folder, force=True, depth=False)
 
 
 def _stage_integration(session, folder: Path, progress: bool) -> dict:
     from capture_pipeline.integration.io import integrate_files
 
     options = {"method": "lsq", **session.get("integration", {})}
-    ps = folder.parent / "ps"
-    return integrate_files(ps / "normal.exr", folder, ps / "mask.png", None, options["method"],
-                           options.get("pixel_size_mm"), True, options.get("prior"),
-                           float(options.get("prior_crossover_px", 64.0)))
+    maps = folder.parent / _maps_stage(session)
+    return integrate_files(maps / "normal.exr", folder, maps / "mask.png", None,
+                           options["method"], options.get("pixel_size_mm"), True,
+                           options.get("prior"), float(options.get("prior_crossover_px", 64.0)))
 
 
 def _stage_asset(session, folder: Path, progress: bool) -> dict:
@@ -289,7 +392,8 @@ def _stage_asset(session, folder: Path, progress: bool) -> dict:
     options = session.get("asset", {})
     painting = session["painting"]
     return write_painting_asset(
-        [folder.parent / "ps", folder.parent / "integration"], folder, painting["support"],
+        [folder.parent / _maps_stage(session), folder.parent / "integration"], folder,
+        painting["support"],
         painting["size_mm"], painting.get("ior"), int(options.get("step", 1)), True,
         options.get("decimate"), options.get("panel_mm"), bool(options.get("tiff", False)),
         title=painting.get("title"))
@@ -299,12 +403,14 @@ def _stage_preview(session, folder: Path, progress: bool) -> dict:
     from capture_pipeline.preview import preview_sheet
 
     out = folder.parent
-    return preview_sheet(out / "ps", out / "integration", out / "asset", folder / "sheet.png",
+    return preview_sheet(out / _maps_stage(session), out / "integration", out / "asset",
+                         folder / "sheet.png",
                          session["painting"].get("title") or Path(session["path"]).stem)
 
 
 STAGES = {"colour": _stage_colour, "lights": _stage_lights, "ps": _stage_ps,
-          "integration": _stage_integration, "asset": _stage_asset, "preview": _stage_preview}
+          "mosaic": _stage_mosaic, "integration": _stage_integration, "asset": _stage_asset,
+          "preview": _stage_preview}
 """Stage name -> runner(session, folder, progress) returning the stage's report, in order."""
 
 
@@ -312,6 +418,7 @@ def _parameters(session: dict, name: str) -> dict:
     return {"colour": session.get("colour"), "lights": session.get("lights"),
             "ps": {k: session.get(k) for k in ("photometric_stereo", "flat")}
             | {"support": session["painting"]["support"], "ior": session["painting"].get("ior")},
+            "mosaic": {"mosaic": session.get("mosaic", {}), "tiles": session.get("tiles")},
             "integration": session.get("integration", {}),
             "asset": {"asset": session.get("asset", {}), "painting": session["painting"]},
             "preview": {"title": session["painting"].get("title")}}[name]
@@ -340,7 +447,8 @@ def run_session(session_path, out_dir, force: bool = False, progress: bool = Fal
     upstream = _inputs_digest(_capture_inputs(session))
     summary = {"session": session["path"], "painting": session["painting"], "stages": {}}
     for name, runner in STAGES.items():
-        if name in ("colour", "lights") and name not in session:
+        if name in ("colour", "lights") and name not in session or (
+                name == "mosaic" and "tiles" not in session):
             continue
         folder = out / name
         key = hashlib.sha256(json.dumps([name, _parameters(session, name), upstream],

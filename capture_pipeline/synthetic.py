@@ -9,7 +9,8 @@ PNGs. Everything the capture pipeline should recover is written beside the frame
 the contract (:mod:`capture_pipeline.maps`): ``truth/albedo``, ``normal``, ``depth``,
 ``roughness``, ``mask``.
 
-Written into ``out``: ``frames/000.png ...``, ``rig.json`` (LED positions, the camera's pixel
+A panel larger than a frame is shot in overlapping tiles (:func:`render_tiled_session`), as a
+stand moves the rig over a painting. Written into ``out``: ``frames/000.png ...``, ``rig.json`` (LED positions, the camera's pixel
 size, and LED intensities in the frames' units chosen so that photometric stereo's albedo is
 the reflectance, as a white reference target would calibrate them), ``session.yaml`` (for
 ``lightsim capture run``) and ``truth/``.
@@ -24,7 +25,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = ["CAMERA_CROSSTALK", "PIGMENTS", "chart_image", "distant_directions", "framed_painting",
-           "painted_panel", "render_capture_session", "render_sphere_session", "rig_leds"]
+           "paint_texture", "painted_panel", "render_capture_session", "render_sphere_session",
+           "render_tiled_session", "rig_leds"]
 
 PIGMENTS = {
     "lead white": (0.80, 0.78, 0.72), "vermilion": (0.55, 0.08, 0.05),
@@ -71,6 +73,20 @@ def painted_panel(height: int, width: int, pitch_mm: float, strokes: int = 60, s
         albedo[box][covered] = colours[rng.integers(len(colours))]
         relief[box] += ridge
     return albedo, relief
+
+
+def paint_texture(height: int, width: int, seed: int = 0, strength: float = 0.2) -> np.ndarray:
+    """(H, W) multiplicative paint texture: Gaussian noise blurred at 1.5, 3 and 6 px, summed,
+    ``strength`` in log (standard deviation). Flat-coloured strokes alone give SIFT too few
+    keypoints to register tiles (12-23 inliers a pair, 0.9 px corner errors, measured)."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    texture = np.zeros((height, width))
+    for sigma in (1.5, 3.0, 6.0):
+        noise = cv2.GaussianBlur(rng.standard_normal((height, width)), (0, 0), sigma)
+        texture += noise / noise.std()
+    return np.exp(strength * texture / texture.std())
 
 
 def framed_painting(width_mm: float = 200.0, height_mm: float = 150.0, pitch_mm: float = 0.5,
@@ -202,7 +218,9 @@ def _panel_mesh(mi, relief, pitch_mm, albedo, alpha, ior):
     a, b, c, d = index[:-1, :-1], index[:-1, 1:], index[1:, :-1], index[1:, 1:]
     faces = np.concatenate([np.stack([c, d, b], 2).reshape(-1, 3),
                             np.stack([c, b, a], 2).reshape(-1, 3)])
-    uv = np.stack([jj / (w - 1), ii / (h - 1)], axis=2).reshape(-1, 2)  # Mitsuba: v down
+    # each vertex at its texel's centre (Mitsuba: v down): with j / (w - 1) the texture would
+    # be stretched by w / (w - 1) over the relief, half a pixel off at the borders
+    uv = np.stack([(jj + 0.5) / w, (ii + 0.5) / h], axis=2).reshape(-1, 2)
     texture = {"type": "bitmap", "bitmap": mi.Bitmap(albedo.astype(np.float32)),
                "filter_type": "nearest", "wrap_mode": "clamp"}
     props = mi.Properties()
@@ -222,40 +240,18 @@ def _panel_mesh(mi, relief, pitch_mm, albedo, alpha, ior):
     return mesh
 
 
-def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha: float = 0.25,
-                           ior: float = 1.55, noise: float = 0.002, spp: int = 16,
-                           seed: int = 0, support: str = "wood", progress=None,
-                           crosstalk: np.ndarray | None = None) -> dict:
-    """Render the panel's frames, rig manifest, session file and truth maps into ``out``.
-
-    Parameters
-    ----------
-    size_px : (H, W)
-        Frame size; the panel fills it at ``pitch_mm`` per pixel.
-    alpha, ior : float
-        The varnish's GGX roughness and refractive index.
-    noise : float
-        Read noise, as a fraction of the brightest pixel (photon noise follows the signal).
-    progress : callable, optional
-        ``progress(frame_index)`` after each frame.
-    crosstalk : (3, 3) array, optional
-        A camera's raw RGB from linear sRGB (e.g. :data:`CAMERA_CROSSTALK`): the frames are
-        written in it, with ``chart.png``, a ColorChecker shot by the same camera, and the
-        session gets a colour stage that calibrates it.
-
-    Returns
-    -------
-    dict : the files written and the panel's figures.
-    """
+def _render_rig(out: Path, albedo, relief, pitch_mm: float, alpha: float, ior: float,
+                noise: float, spp: int, seed: int, progress=None, crosstalk=None) -> list:
+    """The rig's 32 frames of a panel (``frames/000.png ...``, noisy 16-bit linear) and its
+    manifest ``rig.json`` (LED intensities calibrated so that the albedo is the reflectance);
+    returns the frames' names."""
     import cv2
 
     from lightsim.atomic import atomic_path, write_text_atomic
     from lightsim.mitsuba.variant import mitsuba
 
     mi, _ = mitsuba()
-    out = Path(out)
-    h, w = size_px
-    albedo, relief = painted_panel(h, w, pitch_mm, strokes=max(8, h * w // 200), seed=seed)
+    h, w = relief.shape
     mesh = _panel_mesh(mi, relief, pitch_mm, albedo, alpha, ior)
     leds = rig_leds()
     sensor = _looking_down(mi, w, h, w * pitch_mm / 2000.0, 1.0, spp, seed)
@@ -290,6 +286,43 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
                                                     "intensity": [intensity] * 3}]}
                            for name, led in zip(names, leds)]}
     write_text_atomic(out / "rig.json", json.dumps(manifest, indent=1) + "\n")
+    return names
+
+
+def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha: float = 0.25,
+                           ior: float = 1.55, noise: float = 0.002, spp: int = 16,
+                           seed: int = 0, support: str = "wood", progress=None,
+                           crosstalk: np.ndarray | None = None) -> dict:
+    """Render the panel's frames, rig manifest, session file and truth maps into ``out``.
+
+    Parameters
+    ----------
+    size_px : (H, W)
+        Frame size; the panel fills it at ``pitch_mm`` per pixel.
+    alpha, ior : float
+        The varnish's GGX roughness and refractive index.
+    noise : float
+        Read noise, as a fraction of the brightest pixel (photon noise follows the signal).
+    progress : callable, optional
+        ``progress(frame_index)`` after each frame.
+    crosstalk : (3, 3) array, optional
+        A camera's raw RGB from linear sRGB (e.g. :data:`CAMERA_CROSSTALK`): the frames are
+        written in it, with ``chart.png``, a ColorChecker shot by the same camera, and the
+        session gets a colour stage that calibrates it.
+
+    Returns
+    -------
+    dict : the files written and the panel's figures.
+    """
+    import cv2
+
+    from lightsim.atomic import atomic_path, write_text_atomic
+
+    out = Path(out)
+    h, w = size_px
+    albedo, relief = painted_panel(h, w, pitch_mm, strokes=max(8, h * w // 200), seed=seed)
+    names = _render_rig(out, albedo, relief, pitch_mm, alpha, ior, noise, spp, seed, progress,
+                        crosstalk)
     size_mm = [(w - 1) * pitch_mm, (h - 1) * pitch_mm]
     colour_stage = ""
     if crosstalk is not None:
@@ -311,6 +344,49 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
     return {"frames": len(names), "size_px": [w, h], "size_mm": size_mm,
             "pitch_mm": pitch_mm, "relief_mm": float(np.ptp(relief)), "alpha": alpha,
             "ior": ior, "session": str(out / "session.yaml"), "truth": str(truth)}
+
+
+def render_tiled_session(out, grid=(1, 2), tile_px=(96, 128), overlap: float = 0.5,
+                         pitch_mm: float = 0.5, alpha: float = 0.25, ior: float = 1.55,
+                         noise: float = 0.002, spp: int = 16, seed: int = 0,
+                         support: str = "wood", progress=None) -> dict:
+    """A panel too large for one frame, shot by the rig in ``grid`` (rows, columns) tiles of
+    ``tile_px`` (H, W) overlapping by ``overlap``: each tile's frames and manifest in
+    ``tile_RC/``, one ``session.yaml`` listing them with the stand's offsets, ``truth/`` for the
+    whole panel. The panel's albedo carries a paint texture (:func:`paint_texture`) for the
+    tiles' registration. ``progress(done, total)`` after each frame."""
+    from lightsim.atomic import write_text_atomic
+
+    out = Path(out)
+    rows, cols = grid
+    th, tw = tile_px
+    step_h, step_w = round(th * (1 - overlap)), round(tw * (1 - overlap))
+    h, w = th + (rows - 1) * step_h, tw + (cols - 1) * step_w
+    albedo, relief = painted_panel(h, w, pitch_mm, strokes=max(8, h * w // 200), seed=seed)
+    albedo = np.clip(albedo * paint_texture(h, w, seed)[..., None], 0.0, 0.95)
+    lines, total = [], rows * cols * len(rig_leds())
+    for r in range(rows):
+        for c in range(cols):
+            window = (slice(r * step_h, r * step_h + th), slice(c * step_w, c * step_w + tw))
+            done = (r * cols + c) * len(rig_leds())
+            _render_rig(out / f"tile_{r}{c}", albedo[window], relief[window], pitch_mm, alpha,
+                        ior, noise, spp, seed + 10 * (r * cols + c),
+                        None if progress is None else (lambda k, d=done: progress(d + k + 1,
+                                                                                  total)))
+            lines.append(f"  - {{rig: tile_{r}{c}/rig.json, offset_px: [{c * step_w}, "
+                         f"{r * step_h}]}}")
+    size_mm = [(w - 1) * pitch_mm, (h - 1) * pitch_mm]
+    write_text_atomic(out / "session.yaml", (
+        "# A synthetic painted panel in tiles, rendered by capture_pipeline.synthetic\n"
+        f"painting: {{title: Synthetic tiled panel (seed {seed}), size_mm: [{size_mm[0]:g}, "
+        f"{size_mm[1]:g}], support: {support}, ior: {ior}}}\n"
+        "tiles:\n" + "\n".join(lines) + "\n"
+        "photometric_stereo: {method: near}\n"
+        "mosaic: {model: similarity, blend: feather}\n"
+        "integration: {method: lsq}\n"))
+    _write_truth(out / "truth", albedo, relief, pitch_mm, alpha)
+    return {"tiles": rows * cols, "size_px": [w, h], "size_mm": size_mm,
+            "session": str(out / "session.yaml"), "truth": str(out / "truth")}
 
 
 def distant_directions(count: int = 12) -> np.ndarray:

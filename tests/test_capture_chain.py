@@ -27,8 +27,8 @@ def _angles(a, b):
 
 
 def test_capture_run_recovers_the_panel(chain):
-    """Against the maps the frames were rendered from: normals 0.7 deg mean (measured 0.61),
-    relief within 4 % RMS of its range (measured 0.0145 of 0.461 mm, 3.1 %), albedo within
+    """Against the maps the frames were rendered from: normals 0.7 deg mean (measured 0.53),
+    relief within 4 % RMS of its range (measured 0.0124 of 0.461 mm, 2.7 %), albedo within
     6 % (measured 2 to 4 % low)."""
     from capture_pipeline.maps import read_map
 
@@ -64,8 +64,8 @@ def test_the_captured_painting_in_the_camerino_looks_like_the_true_one(chain, tm
                                                                       lighting):
     """The captured asset and the asset made from the true maps, hung in Alfonso's frame and
     rendered from the painting camera (64 spp, the same seed): CIEDE2000 between the two
-    renders' 6 x 6 pixel block means over the painting, mean below 1.5 (measured 0.84 by day,
-    0.38 by candlelight; two renders of the true asset with different seeds differ by 1.93 and
+    renders' 6 x 6 pixel block means over the painting, mean below 1.5 (measured 0.82 by day,
+    0.33 by candlelight; two renders of the true asset with different seeds differ by 1.93 and
     0.65: Monte Carlo noise, not the capture, sets that floor)."""
     from capture_pipeline.asset.painting import write_painting_asset
     from capture_pipeline.colour.ciede2000 import delta_E_CIE2000
@@ -107,8 +107,8 @@ def test_the_colour_stage_undoes_the_cameras_crosstalk(tmp_path):
     """Frames taken by a camera whose filters overlap (``CAMERA_CROSSTALK``) with a
     ColorChecker shot by it: the session's colour stage profiles the chart (root-polynomial,
     chart CIEDE2000 0.03 mean) and takes the frames to linear sRGB before photometric stereo.
-    The albedo's CIEDE2000 from the truth: median 0.98 with the stage, 3.58 without (means 2.2
-    and 4.6, the black strokes' noise in Lab included); its grey scale kept (2-4 % low)."""
+    The albedo's CIEDE2000 from the truth: median 0.79 with the stage, 3.31 without (the means
+    are higher: the black strokes' noise in Lab); its grey scale kept (2-4 % low)."""
     import colour
 
     from capture_pipeline.colour.ciede2000 import delta_E_CIE2000
@@ -167,3 +167,55 @@ def test_a_chrome_sphere_calibrates_the_lights_of_a_session(tmp_path):
     np.testing.assert_allclose(ratio, 1.0, atol=0.03)
     asset = json.loads((out / "asset" / "report.json").read_text())
     assert asset["depth"].startswith("pixels x 0.5 mm")
+
+
+def test_capture_run_of_a_tiled_panel_registers_and_mosaics_its_tiles(tmp_path, capsys):
+    """A matte panel of 96 x 192 px shot in two tiles of 96 x 128 px overlapping by half
+    (``render_tiled_session``): `capture run` runs photometric stereo per tile, mosaics the
+    tiles' maps and integrates the mosaic's normals. Against the panel's maps: tile 1's
+    corners within 0.3 px of their place (the issue's figure; measured 0.10), normals 0.8 deg
+    mean (measured 0.50, against 0.64 for one tile alone), albedo within 6 % (measured 2 to
+    4 % low), relief within 25 % RMS of its own RMS (measured 0.011 of 0.078 mm), the seam
+    below 2 CIEDE2000 and 1 deg (measured 1.13 and 0.68: the two tiles' near-light errors
+    differ). A rerun keeps every stage; offsets that leave the tiles apart fail the mosaic
+    stage, named, exit 2, with photometric stereo kept."""
+    from capture_pipeline.maps import read_map
+    from capture_pipeline.synthetic import render_tiled_session
+
+    facts = render_tiled_session(tmp_path / "session", grid=(1, 2), tile_px=(96, 128),
+                                 alpha=0.0)
+    run, truth = tmp_path / "run", tmp_path / "session" / "truth"
+    assert main(["capture", "run", facts["session"], "--out", str(run)]) == 0
+    assert "mosaic: ran" in capsys.readouterr().out
+    report = json.loads((run / "mosaic" / "report.json").read_text())
+    assert report["size_px"] == facts["size_px"]
+    corners = np.array([[0, 0, 1], [128, 0, 1], [128, 96, 1], [0, 96, 1]], float)
+    placed = corners @ np.array(report["transforms"][1]).T
+    assert np.abs(placed[:, :2] - (corners[:, :2] + [64, 0])).max() < 0.3
+    mask = read_map(run / "mosaic", "mask")[0].astype(bool)
+    normals = _angles(read_map(run / "mosaic", "normal")[0], read_map(truth, "normal")[0])
+    assert normals[mask].mean() < 0.8
+    ratio = np.median(read_map(run / "mosaic", "albedo")[0][mask] /
+                      read_map(truth, "albedo")[0][mask], axis=0)
+    np.testing.assert_allclose(ratio, 1.0, atol=0.06)
+    depth, meta = read_map(run / "integration", "depth")
+    heights = read_map(truth, "depth")[0]
+    heights = heights - heights[mask].mean()
+    error = (depth - depth[mask].mean() - heights)[mask]
+    assert meta["units"] == "mm"
+    assert np.sqrt(np.mean(error ** 2)) < 0.25 * np.sqrt(np.mean(heights[mask] ** 2))
+    (seam,) = report["seams"]
+    assert seam["delta_e2000"] < 2.0 and seam["normal_angle_deg"] < 1.0
+    assert (run / "asset" / "painting.usda").is_file()
+    print(f"tiled: corners {np.abs(placed[:, :2] - corners[:, :2] - [64, 0]).max():.3f} px, "
+          f"normals {normals[mask].mean():.3f} deg, albedo {ratio}, relief RMS "
+          f"{np.sqrt(np.mean(error ** 2)):.4f} mm, seam {seam}")
+    assert main(["capture", "run", facts["session"], "--out", str(run)]) == 0
+    assert "ran" not in capsys.readouterr().out
+    apart = tmp_path / "session" / "apart.yaml"
+    apart.write_text((tmp_path / "session" / "session.yaml").read_text().replace(
+        "offset_px: [64, 0]", "offset_px: [400, 0]"))
+    assert main(["capture", "run", str(apart), "--out", str(run)]) == 2
+    message = capsys.readouterr().err
+    assert "stage mosaic" in message and "tiles [1] match no neighbour" in message
+    assert (run / "ps" / ".stage.json").is_file()

@@ -10,19 +10,12 @@ import pytest
 
 def _painting(seed=0):
     """A 640 x 960 linear albedo: brush strokes over a ground, modulated by a paint texture
-    (Gaussian noise blurred at 1.5, 3 and 6 px, +-20 % in log): flat strokes alone give SIFT
-    too few keypoints (12-23 inliers a pair, 0.9 px corner errors, measured)."""
-    import cv2
-
-    from capture_pipeline.synthetic import painted_panel
+    (:func:`capture_pipeline.synthetic.paint_texture`), without which SIFT finds too few
+    keypoints."""
+    from capture_pipeline.synthetic import paint_texture, painted_panel
 
     albedo, _ = painted_panel(640, 960, 0.25, strokes=120, seed=seed)
-    rng = np.random.default_rng(seed)
-    texture = np.zeros((640, 960))
-    for sigma in (1.5, 3.0, 6.0):
-        noise = cv2.GaussianBlur(rng.standard_normal((640, 960)), (0, 0), sigma)
-        texture += noise / noise.std()
-    return albedo * np.exp(0.2 * texture / texture.std())[..., None]
+    return albedo * paint_texture(640, 960, seed)[..., None]
 
 
 def _tiles(painting, rows=2, cols=3, size=(360, 480), seed=1, turn_deg=0.4):

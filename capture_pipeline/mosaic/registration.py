@@ -216,8 +216,10 @@ def register_tiles(tiles: list, nominal_offsets, overlap_px: float | None = None
                     skipped.append(str(error))
     unreached = _unconnected(len(tiles), [(m.i, m.j) for m in matches])
     if unreached:
-        raise ValueError(f"tiles {unreached} match no neighbour ({'; '.join(skipped)}): check "
-                         "the nominal offsets and the overlap")
+        why = "; ".join(skipped) or (f"at their nominal offsets none overlaps another by "
+                                     f"{needed:.0f} px")
+        raise ValueError(f"tiles {unreached} match no neighbour ({why}): check the nominal "
+                         "offsets and the overlap")
     transforms = adjust_tiles(len(tiles), matches, offsets)
     pairs, squares, count = [], 0.0, 0
     for match in matches:

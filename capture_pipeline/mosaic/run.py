@@ -58,8 +58,9 @@ def read_tiles_file(path) -> dict:
             "path": path}
 
 
-def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
-    """Register, compose and write the mosaic; returns the report."""
+def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True) -> dict:
+    """Register, compose and write the mosaic; returns the report. ``depth=False`` leaves the
+    re-integration of the mosaic's normals to the caller (``capture run``'s integration)."""
     from capture_pipeline.asset.pyramid import write_pyramidal_tiff
     from capture_pipeline.maps import find_map, read_map, write_map
     from capture_pipeline.mosaic.deepzoom import encode_layers, write_deep_zoom
@@ -87,10 +88,12 @@ def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
     h, w = maps[0]["albedo"].shape[:2]
     corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float)
     placed = np.concatenate([corners @ t.T for t in transforms])[:, :2]
-    low = np.floor(placed.min(axis=0))
+    # the canvas to the nearest pixel: registration's fractions of a pixel at the border are
+    # cut rather than adding a row of mostly empty pixels (192 x 98 px for a 192 x 96 panel)
+    low = np.round(placed.min(axis=0))
     shift = np.array([[1, 0, -low[0]], [0, 1, -low[1]], [0, 0, 1]])
     transforms = np.array([shift @ t for t in transforms])
-    size = tuple(int(v) for v in np.ceil(placed.max(axis=0) - low)[::-1])
+    size = tuple(int(v) for v in np.round(placed.max(axis=0) - low)[::-1])
     mosaic = compose_maps(maps, transforms, size, blend=spec["blend"])
     out.mkdir(parents=True, exist_ok=True)
     write_map(out, "albedo", mosaic["albedo"], pitch_mm=pitch)
@@ -98,9 +101,11 @@ def mosaic_files(tiles_path, out_dir, force: bool = False) -> dict:
     written = ["albedo", "mask"]
     if "normal" in mosaic:
         write_map(out, "normal", mosaic["normal"], pitch_mm=pitch)
-        depth = mosaic_depth(mosaic, pitch or 1.0)
-        write_map(out, "depth", depth, units="mm" if pitch else "px", pitch_mm=pitch)
-        written += ["normal", "depth"]
+        written.append("normal")
+        if depth:
+            relief = mosaic_depth(mosaic, pitch or 1.0)
+            write_map(out, "depth", relief, units="mm" if pitch else "px", pitch_mm=pitch)
+            written.append("depth")
     for name in ("roughness", "specular"):
         if name in mosaic:
             write_map(out, name, mosaic[name], pitch_mm=pitch)
