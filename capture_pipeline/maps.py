@@ -140,7 +140,7 @@ def find_map(folder, name: str) -> Path | None:
 
 
 def read_map(source, name: str, shape=None, units=None, pitch_mm: float | None = None,
-             against: str = "the other maps") -> tuple[np.ndarray, dict]:
+             against: str = "the other maps", dtype=np.float64) -> tuple[np.ndarray, dict]:
     """Read map ``name`` from a file or a folder; returns (values, metadata).
 
     Parameters
@@ -155,10 +155,12 @@ def read_map(source, name: str, shape=None, units=None, pitch_mm: float | None =
         Refuse a map in other units.
     pitch_mm : float, optional
         Refuse a map whose declared pitch differs from this by more than 1 %.
+    dtype : numpy float type
+        Of the values read from an EXR (float32 halves the memory of a 100 MP map).
 
     Returns
     -------
-    values : (H, W) or (H, W, C) float64 (bool for masks, int for labels)
+    values : (H, W) or (H, W, C) float64 or ``dtype`` (bool for masks, int for labels)
     metadata : dict
         As written by :func:`write_map`; ``"assumed": true`` for a foreign file.
 
@@ -176,7 +178,8 @@ def read_map(source, name: str, shape=None, units=None, pitch_mm: float | None =
         path = found
     if not path.is_file():
         raise MapError(f"{path}: no such file (the {name} map)")
-    values, meta = (_read_exr if path.suffix.lower() == ".exr" else _read_png)(path, name, spec)
+    values, meta = (_read_exr(path, name, spec, dtype) if path.suffix.lower() == ".exr"
+                    else _read_png(path, name, spec))
     if meta is None:
         if name == "depth":
             raise MapError(f"{path}: the depth map declares no units (written by another "
@@ -214,13 +217,13 @@ def _write_exr(path: Path, channels: dict, meta: dict, keeps_nan: bool) -> None:
         OpenEXR.File(header, {k: float32(v) for k, v in channels.items()}).write(str(tmp))
 
 
-def _read_exr(path: Path, name: str, spec: MapSpec):
+def _read_exr(path: Path, name: str, spec: MapSpec, dtype=np.float64):
     import OpenEXR
 
     try:
         with OpenEXR.File(str(path), separate_channels=True) as exr:
             text = exr.header().get(KEY)    # the header dict lives only while the file is open
-            data = {k: np.array(v.pixels) for k, v in exr.channels().items()}
+            data = {k: v.pixels for k, v in exr.channels().items()}   # arrays own their data
     except Exception as error:  # OpenEXR raises bare exceptions for corrupt files
         raise MapError(f"{path}: not a readable EXR ({error})") from None
     meta = json.loads(text) if text is not None else None
@@ -230,8 +233,12 @@ def _read_exr(path: Path, name: str, spec: MapSpec):
         (spec.channels,) + _FOREIGN_CHANNELS.get(max(len(spec.channels), 1), ()))
     for names in options:
         if names and all(n in data for n in names):
-            planes = [data[n].astype(np.float64) for n in names]
-            return (planes[0] if len(planes) == 1 else np.stack(planes, axis=2)), meta
+            if len(names) == 1:
+                return data[names[0]].astype(dtype, copy=False), meta
+            stacked = np.empty(data[names[0]].shape + (len(names),), dtype)
+            for k, n in enumerate(names):       # plane by plane: no float64 copy of each
+                stacked[..., k] = data.pop(n)
+            return stacked, meta
     raise MapError(f"{path}: the {name} map needs channels {', '.join(spec.channels)}; "
                    f"has {sorted(data)}")
 

@@ -373,7 +373,8 @@ def _stage_mosaic(session, folder: Path, progress: bool) -> dict:
              "tiles": [{"maps": str(ps / name), "offset_px": capture["offset_px"]}
                        for name, capture in _captures(session)]}
     write_text_atomic(folder / "tiles.json", json.dumps(tiles, indent=2) + "\n")
-    return mosaic_files(folder / "tiles.json", folder, force=True, depth=False)
+    return mosaic_files(folder / "tiles.json", folder, force=True, depth=False,
+                        memory=options.get("memory", "6GB"), out_of_core=False)
 
 
 def _stage_integration(session, folder: Path, progress: bool) -> dict:

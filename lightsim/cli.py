@@ -360,14 +360,25 @@ def _cmd_capture_run(args) -> int:
 
 
 def _cmd_capture_mosaic(args) -> int:
+    from rich.progress import Progress
+
     from capture_pipeline.mosaic.run import mosaic_files
 
-    with _input_errors():
-        report = mosaic_files(args.tiles, args.out, args.force)
+    with _input_errors(), Progress(disable=not sys.stderr.isatty(), transient=True) as bar:
+        task = bar.add_task("mosaic", total=None)
+        report = mosaic_files(args.tiles, args.out, args.force, memory=args.memory,
+                              progress=lambda k, n, what: bar.update(
+                                  task, completed=k, total=n, description=what))
     worst = max((s["delta_e2000"] for s in report["seams"]), default=float("nan"))
+    for pair in report["pairs"]:
+        if pair.get("weak"):
+            print(f"warning: tiles {pair['tiles']} match by {pair['inliers']} inliers only: "
+                  "weighed as such, check their overlap in seams.png")
     print(f"{args.out}: {len(report['tiles'])} tiles, {report['size_px'][0]} x "
           f"{report['size_px'][1]} px, registration RMS {report['registration_rms_px']:.3f} px, "
-          f"worst seam CIEDE2000 {worst:.2f}\n{args.out}/seams.png")
+          f"worst seam CIEDE2000 {worst:.2f}" + ("" if report.get("out_of_core") else
+                                                  f"\n{args.out}/seams.png") +
+          f"\n{report['viewer']}")
     return 0
 
 
@@ -649,6 +660,8 @@ def build_parser() -> argparse.ArgumentParser:
                                 "nominal offsets) to mosaic maps, with a seam report")
     mosaic.add_argument("tiles", help="tiles file (capture_pipeline.mosaic.run)")
     mosaic.add_argument("--out", required=True)
+    mosaic.add_argument("--memory", default="6GB", help="above it the mosaic is composed out "
+                        "of core with libvips (default 6GB)")
     mosaic.add_argument("--force", action="store_true")
     mosaic.set_defaults(func=_cmd_capture_mosaic)
     align = capture.add_parser("align", help="place the painting (asset or mesh) in a "

@@ -67,6 +67,7 @@ def test_six_tiles_are_registered_to_a_third_of_a_pixel():
     print(f"registration: corners {error:.3f} px, inlier RMS {result['rms_px']:.3f} px, "
           f"inliers {[p['inliers'] for p in result['pairs']]}")
     assert error < 0.35
+    assert not any(pair["weak"] for pair in result["pairs"])     # 87 inliers at least
     assert _corner_error(nominal, truths, tiles[0].shape[:2]) > 4.0
     # composing pairwise transforms along the top row (0 -> 1 -> 2) instead: tile 2 is off more
     from capture_pipeline.mosaic import match_pair
@@ -448,3 +449,50 @@ def test_deep_zoom_viewer_pans_zooms_and_relights_in_a_real_browser(mosaic_run, 
     finally:
         browser.quit()
         server.shutdown()
+
+
+def test_out_of_core_mosaic_matches_the_in_memory_one(mosaic_run, tmp_path, capsys):
+    """The same six tiles through ``capture mosaic --memory 1MB`` (over the budget: composed
+    out of core by libvips, ``capture_pipeline.mosaic.large``): the same canvas and transforms
+    as in memory, its albedo within 45 dB PSNR of the in-memory mosaic's (measured 60 dB: the
+    two bicubic resamplers differ) and its normals within 0.05 deg; a Deep Zoom viewer
+    written; a rerun resumes from the converted tiles. Poisson blending out of core is
+    refused, named."""
+    import json
+
+    import pyvips
+
+    from capture_pipeline.maps import read_map
+    from lightsim.cli import main
+
+    tiles = mosaic_run["folder"] / "tiles.yaml"
+    out = tmp_path / "large"
+    assert main(["capture", "mosaic", str(tiles), "--out", str(out), "--memory", "1MB"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    reference = json.loads((mosaic_run["out"] / "report.json").read_text())
+    assert report["out_of_core"] and report["size_px"] == reference["size_px"]
+    np.testing.assert_allclose(report["transforms"], reference["transforms"], atol=1e-4)
+    albedo = pyvips.Image.new_from_file(str(out / "albedo.tif")).numpy()
+    expected, _ = read_map(mosaic_run["out"], "albedo")
+    inside = read_map(mosaic_run["out"], "mask")[0].astype(bool)
+    inside[:4], inside[-4:], inside[:, :4], inside[:, -4:] = False, False, False, False
+    error = albedo[inside] - expected[inside]
+    psnr = 10 * np.log10(expected[inside].max() ** 2 / np.mean(error ** 2))
+    normal = pyvips.Image.new_from_file(str(out / "normal.tif")).numpy()[inside]
+    angle = np.degrees(np.arccos(np.clip(np.sum(normal * read_map(
+        mosaic_run["out"], "normal")[0][inside], axis=1), -1, 1)))
+    with capsys.disabled():
+        print(f"out of core against in memory: {psnr:.1f} dB, normals {angle.mean():.4f} deg")
+    assert psnr > 45 and angle.mean() < 0.05
+    assert (out / "deepzoom" / "viewer.html").is_file()
+    assert (out / "deepzoom" / "normal.dzi").is_file()
+    converted = sorted((out / ".tiles").iterdir())
+    stamps = [p.stat().st_mtime_ns for p in converted]
+    assert main(["capture", "mosaic", str(tiles), "--out", str(out), "--memory", "1MB",
+                 "--force"]) == 0
+    assert [p.stat().st_mtime_ns for p in sorted((out / ".tiles").iterdir())] == stamps
+    poisson = mosaic_run["folder"] / "large_poisson.yaml"
+    poisson.write_text("blend: poisson\n" + tiles.read_text())
+    assert main(["capture", "mosaic", str(poisson), "--out", str(tmp_path / "p"), "--memory",
+                 "1MB"]) == 2
+    assert "not available out of core" in capsys.readouterr().err

@@ -34,7 +34,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["TILE_SIZE", "VIEWER", "encode_layers", "serve", "write_deep_zoom"]
+__all__ = ["TILE_SIZE", "VIEWER", "encode_layers", "serve", "write_deep_zoom",
+           "write_image_pyramids"]
 
 TILE_SIZE = 256
 """Deep Zoom tile side, pixels (no overlap between tiles)."""
@@ -61,25 +62,34 @@ def encode_layers(mosaic: dict) -> dict:
 
 def write_deep_zoom(out_dir, mosaic: dict, pitch_mm: float | None = None,
                     title: str = "mosaic") -> Path:
-    """Write ``out_dir/deepzoom/`` (a ``NAME.dzi`` and ``NAME_files/`` per layer, and
-    ``viewer.html``) atomically: built in a temporary folder beside it, then swapped in."""
+    """Write ``out_dir/deepzoom/`` (a ``NAME.dzi`` and ``NAME_files/`` per layer of
+    :func:`encode_layers`, and ``viewer.html``) atomically; returns the viewer's path."""
     import pyvips
 
+    images = {}
+    for name, pixels in encode_layers(mosaic).items():
+        image = pyvips.Image.new_from_array(np.ascontiguousarray(pixels))
+        images[name] = image.copy(interpretation="b-w" if pixels.shape[2] == 1 else "srgb")
+    return write_image_pyramids(out_dir, images, pitch_mm, title)
+
+
+def write_image_pyramids(out_dir, images: dict, pitch_mm: float | None, title: str) -> Path:
+    """The Deep Zoom folder of 8-bit libvips ``images`` ({layer: image}, one size; they may be
+    lazy pipelines, evaluated tile by tile as the pyramid is written): built in a temporary
+    folder beside ``out_dir/deepzoom``, then swapped in."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     final = out / "deepzoom"
     staging = Path(tempfile.mkdtemp(prefix=".deepzoom.", dir=out))
     try:
-        layers = encode_layers(mosaic)
-        for name, pixels in layers.items():
-            image = pyvips.Image.new_from_array(np.ascontiguousarray(pixels))
-            image = image.copy(interpretation="b-w" if pixels.shape[2] == 1 else "srgb")
+        for name, image in images.items():
             image.dzsave(str(staging / name), suffix=".png", tile_size=TILE_SIZE, overlap=0,
                          depth="onepixel")
-        h, w = layers["albedo"].shape[:2]
+        first = next(iter(images.values()))
+        w, h = first.width, first.height
         pyramid = {"width": w, "height": h, "tile_size": TILE_SIZE,
                    "max_level": int(np.ceil(np.log2(max(w, h)))), "pitch_mm": pitch_mm,
-                   "layers": sorted(layers), "title": title}
+                   "layers": sorted(images), "title": title}
         template = resources.files("capture_pipeline.mosaic").joinpath(VIEWER).read_text(
             encoding="utf-8")
         (staging / VIEWER).write_text(template.replace("/*PYRAMID*/null", json.dumps(pyramid)),

@@ -29,6 +29,17 @@ __all__ = ["MODELS", "PairMatch", "adjust_tiles", "match_pair", "register_tiles"
 RATIO = 0.75
 """Lowe's ratio test: keep a match whose best distance is below this fraction of the second."""
 
+MAX_KEYPOINTS = 8000
+"""SIFT keypoints kept per tile and pair (the strongest), in the nominal overlap: a textured
+3 MP tile has hundreds of thousands, and brute-force matching them took 86 s a pair."""
+
+WEAK_INLIERS = 40
+"""A pair with fewer inliers is reported as weak; in the adjustment every inlier is one
+equation, so a weak pair pulls the tiles less than a strong one."""
+
+OVERLAP_MARGIN = 0.08
+"""Margin around the nominal overlap where keypoints are sought, a fraction of the tile."""
+
 
 @dataclass
 class PairMatch:
@@ -79,9 +90,28 @@ def _apply(transform: np.ndarray, points: np.ndarray) -> np.ndarray:
     return homogeneous[:, :2] / homogeneous[:, 2:3]
 
 
+def _overlap_masks(shape, offset):
+    """uint8 masks of tile i's and tile j's parts that overlap when j lies at ``offset``."""
+    h, w = shape
+    margin = OVERLAP_MARGIN * max(h, w)
+    dx, dy = offset
+    masks = []
+    for sx, sy in ((dx, dy), (-dx, -dy)):          # the other tile's place in this one's frame
+        mask = np.zeros((h, w), np.uint8)
+        left, top = int(max(0, sx - margin)), int(max(0, sy - margin))
+        right, bottom = int(min(w, sx + w + margin)), int(min(h, sy + h + margin))
+        mask[top:bottom, left:right] = 255
+        masks.append(mask)
+    return masks
+
+
 def match_pair(tile_i: np.ndarray, tile_j: np.ndarray, i: int = 0, j: int = 1,
-               model: str = "auto", minimum: int = 12) -> PairMatch:
+               model: str = "auto", minimum: int = 12, offset=None) -> PairMatch:
     """SIFT, ratio test and RANSAC between two tiles (H, W[, 3] linear images).
+
+    ``offset`` (x, y), tile j's nominal place in tile i's pixels, restricts the keypoints to
+    the overlap it implies (with a margin, :data:`OVERLAP_MARGIN`); at most
+    :data:`MAX_KEYPOINTS` per tile are kept.
 
     ``model`` "similarity", "homography" or "auto": the homography only when its inliers'
     RMS is below two thirds of the similarity's (a tilted stand), since it has four more
@@ -94,9 +124,10 @@ def match_pair(tile_i: np.ndarray, tile_j: np.ndarray, i: int = 0, j: int = 1,
     """
     import cv2
 
-    sift = cv2.SIFT_create()
-    key_i, desc_i = sift.detectAndCompute(_grey8(tile_i), None)
-    key_j, desc_j = sift.detectAndCompute(_grey8(tile_j), None)
+    sift = cv2.SIFT_create(nfeatures=MAX_KEYPOINTS)
+    masks = (None, None) if offset is None else _overlap_masks(tile_i.shape[:2], offset)
+    key_i, desc_i = sift.detectAndCompute(_grey8(tile_i), masks[0])
+    key_j, desc_j = sift.detectAndCompute(_grey8(tile_j), masks[1])
     if desc_i is None or desc_j is None:
         raise ValueError(f"tiles {i} and {j}: no SIFT keypoints (too little texture)")
     pairs = cv2.BFMatcher(cv2.NORM_L2).knnMatch(desc_j, desc_i, k=2)
@@ -211,7 +242,8 @@ def register_tiles(tiles: list, nominal_offsets, overlap_px: float | None = None
             dx, dy = np.abs(offsets[j] - offsets[i])
             if w - dx >= needed and h - dy >= needed:
                 try:
-                    matches.append(match_pair(tiles[i], tiles[j], i, j, model))
+                    matches.append(match_pair(tiles[i], tiles[j], i, j, model,
+                                              offset=offsets[j] - offsets[i]))
                 except ValueError as error:      # e.g. a small diagonal overlap
                     skipped.append(str(error))
     unreached = _unconnected(len(tiles), [(m.i, m.j) for m in matches])
@@ -230,7 +262,7 @@ def register_tiles(tiles: list, nominal_offsets, overlap_px: float | None = None
         count += len(error)
         pairs.append({"tiles": [match.i, match.j], "inliers": len(match.points_i),
                       "pairwise_rms_px": match.rms, "adjusted_rms_px": rms,
-                      "model": match.model})
+                      "model": match.model, "weak": len(match.points_i) < WEAK_INLIERS})
     return {"transforms": transforms, "pairs": pairs, "skipped": skipped,
             "rms_px": float(np.sqrt(squares / count))}
 

@@ -5,6 +5,7 @@ photometric-stereo stage's output, :mod:`capture_pipeline.maps`) and where the s
 
     model: similarity            # or homography, auto
     blend: feather               # or poisson (the albedo, capture_pipeline.mosaic.poisson)
+    out_of_core: false           # true: compose with libvips (capture_pipeline.mosaic.large)
     tiles:
       - {maps: row0_col0/ps, offset_px: [0, 0]}
       - {maps: row0_col1/ps, offset_px: [5800, 0]}
@@ -55,15 +56,35 @@ def read_tiles_file(path) -> dict:
     if blend not in BLENDS:
         raise ValueError(f"{path}: blend {blend!r}: choose one of {list(BLENDS)}")
     return {"model": spec.get("model", "similarity"), "blend": blend, "tiles": tiles,
-            "path": path}
+            "path": path, "out_of_core": bool(spec.get("out_of_core", False))}
 
 
-def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True) -> dict:
+def _map_shape(path: Path) -> tuple[int, int]:
+    """(H, W) of a map file, from its header."""
+    import pyvips
+
+    if path.suffix.lower() == ".exr":
+        import OpenEXR
+
+        with OpenEXR.File(str(path), separate_channels=True, header_only=True) as exr:
+            window = exr.header()["dataWindow"]
+        return int(window[1][1] - window[0][1] + 1), int(window[1][0] - window[0][0] + 1)
+    image = pyvips.Image.new_from_file(str(path))
+    return image.height, image.width
+
+
+def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True,
+                 memory="6GB", progress=None, out_of_core: bool = True) -> dict:
     """Register, compose and write the mosaic; returns the report. ``depth=False`` leaves the
-    re-integration of the mosaic's normals to the caller (``capture run``'s integration)."""
+    re-integration of the mosaic's normals to the caller (``capture run``'s integration). A
+    mosaic the in-memory composition would need more than ``memory`` for (or a tiles file
+    with ``out_of_core: true``) is composed out of core (:mod:`.large`: TIFF maps, feathered,
+    no depth); ``out_of_core=False`` refuses such a mosaic instead."""
     from capture_pipeline.asset.pyramid import write_pyramidal_tiff
     from capture_pipeline.maps import find_map, read_map, write_map
     from capture_pipeline.mosaic.deepzoom import encode_layers, write_deep_zoom
+    from capture_pipeline.mosaic.large import compose_large, estimate_bytes
+    from capture_pipeline.ps.tiled import parse_memory
     from capture_pipeline.mosaic.compose import compose_maps, mosaic_depth
     from capture_pipeline.mosaic.registration import register_tiles
     from lightsim.atomic import write_text_atomic
@@ -72,6 +93,25 @@ def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True) -
     if (out / "report.json").exists() and not force:
         raise FileExistsError(f"{out / 'report.json'} exists; pass --force to overwrite")
     spec = read_tiles_file(tiles_path)
+    first = find_map(spec["tiles"][0]["maps"], "albedo")
+    if first is None:
+        raise ValueError(f"{spec['tiles'][0]['maps']}: no albedo.exr or albedo.png")
+    shape = _map_shape(first)
+    needed = estimate_bytes(shape, len(spec["tiles"]))
+    if spec["out_of_core"] or needed > parse_memory(memory):
+        if not out_of_core:
+            raise ValueError(f"{spec['path']}: composing {len(spec['tiles'])} tiles of "
+                             f"{shape[1]} x {shape[0]} px in memory needs about "
+                             f"{needed / 2**30:.0f} GiB, over the {memory} budget; run "
+                             "`lightsim capture mosaic` on the tiles (out of core, without "
+                             "depth) instead")
+        if spec["blend"] != "feather":
+            raise ValueError(f"{spec['path']}: blend {spec['blend']!r} is not available out of "
+                             "core (a mosaic this large is feathered)")
+        out.mkdir(parents=True, exist_ok=True)
+        return compose_large([t["maps"] for t in spec["tiles"]],
+                             [t["offset_px"] for t in spec["tiles"]], out, spec["model"],
+                             progress=progress)
     maps, pitch = [], None
     for tile in spec["tiles"]:
         albedo, meta = read_map(tile["maps"], "albedo", pitch_mm=pitch)
