@@ -75,6 +75,7 @@ benchmark: bootstrap
 	$(BIN)/python benchmarks/ps.py
 	$(BIN)/python benchmarks/characterisation.py
 	$(BIN)/python benchmarks/align.py
+	$(BIN)/python benchmarks/mosaic.py
 
 clean:
 	rm -rf out .pytest_cache
