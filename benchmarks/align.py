@@ -1,7 +1,7 @@
-"""Benchmark: aligning (relief phase correlation, then point-to-plane ICP) a painting mesh of about a million points against a
-photogrammetry mesh of it in its frame (capture_pipeline.align), from a start 5 deg and 20 mm
-off with the scale unknown; seconds (k-d tree, iterations), error against the true pose and
-peak RSS, in a child process.
+"""Benchmark: aligning (relief phase correlation, then point-to-plane ICP) a painting mesh of
+about a million points against a photogrammetry mesh of it in its frame
+(capture_pipeline.align), from a start 5 deg and 20 mm off with the scale unknown; seconds (k-d
+tree, iterations), error against the true pose and peak RSS, in a child process.
 
     .venv/bin/python benchmarks/align.py [--size-mm 500x375] [--pitch-mm 0.43] [--sample 60000]
 """

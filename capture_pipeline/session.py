@@ -274,7 +274,8 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
             manifest["mask"] = str(Path(rig).parent / manifest["mask"])
         write_text_atomic(target / "rig.json", json.dumps(manifest, indent=1) + "\n")
     summary = {"chart": options["chart"], "profile": str(folder / "profile.json"),
-               "model": profile["model"], "chart_delta_e2000": report["delta_e2000"][profile["model"]],
+               "model": profile["model"],
+               "chart_delta_e2000": report["delta_e2000"][profile["model"]],
                "frames": sum(len(frames) for _, _, frames in captures),
                "space": "linear sRGB (D65, Bradford from D50)",
                "white_patch_gain": gain, "frame_scale": scale,

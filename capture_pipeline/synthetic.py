@@ -10,10 +10,10 @@ the contract (:mod:`capture_pipeline.maps`): ``truth/albedo``, ``normal``, ``dep
 ``roughness``, ``mask``.
 
 A panel larger than a frame is shot in overlapping tiles (:func:`render_tiled_session`), as a
-stand moves the rig over a painting. Written into ``out``: ``frames/000.png ...``, ``rig.json`` (LED positions, the camera's pixel
-size, and LED intensities in the frames' units chosen so that photometric stereo's albedo is
-the reflectance, as a white reference target would calibrate them), ``session.yaml`` (for
-``lightsim capture run``) and ``truth/``.
+stand moves the rig over a painting. Written into ``out``: ``frames/000.png ...``, ``rig.json``
+(LED positions, the camera's pixel size, and LED intensities in the frames' units chosen so
+that photometric stereo's albedo is the reflectance, as a white reference target would
+calibrate them), ``session.yaml`` (for ``lightsim capture run``) and ``truth/``.
 """
 
 from __future__ import annotations

@@ -472,8 +472,6 @@ def _cmd_capture_ps(args) -> int:
 def _cmd_capture_calibrate_lights(args) -> int:
     from pathlib import Path
 
-    import numpy as np
-
     from capture_pipeline.ps.chrome_sphere import (calibrate_lights, read_psbox_circle,
                                                    read_sphere_images)
     from lightsim.atomic import write_text_atomic

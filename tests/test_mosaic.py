@@ -232,11 +232,12 @@ def test_capture_mosaic_writes_the_contract_and_a_seam_picture(mosaic_run, tmp_p
 
 
 def test_poisson_blending_removes_a_seams_step():
-    """Two tiles of one texture, the second brighter by a ramp (+0.02 ... +0.06 across it, as
-    a vignetted or drifting lamp would make it) and seamed mid-overlap: the hard composite
-    steps by the ramp's value at the seam (0.03); the multi-spline Poisson blend leaves under
-    5 % of that step (measured 0.3 %) (signed mean jump across the seam against the texture's own), and away
-    from the seam each tile keeps its own detail (the blend minus the tile is smooth)."""
+    """Two tiles of one texture, the second brighter by a ramp (+0.02 ... +0.06 across it, as a
+    vignetted or drifting lamp would make it) and seamed mid-overlap: the hard composite
+    steps by the ramp's value at the seam (0.03); the multi-spline Poisson blend leaves
+    under 5 % of that step (measured 0.3 %) (signed mean jump across the seam against the
+    texture's own), and away from the seam each tile keeps its own detail (the blend minus
+    the tile is smooth)."""
     import cv2
 
     from capture_pipeline.mosaic.poisson import poisson_blend

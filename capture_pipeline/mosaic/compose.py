@@ -11,9 +11,9 @@
 * masks: nearest neighbour.
 
 Tiles are blended with feathering weights (the distance to the tile's border, Burt and Adelson
-1983 without the pyramid), or the albedo in the gradient domain (:mod:`.poisson`). A seam report gives, for
-each pair of overlapping tiles, the CIEDE2000 between their albedos and the angle between their
-normals over the overlap, after equalisation.
+1983 without the pyramid), or the albedo in the gradient domain (:mod:`.poisson`). A seam
+report gives, for each pair of overlapping tiles, the CIEDE2000 between their albedos and the
+angle between their normals over the overlap, after equalisation.
 
 References
 ----------
