@@ -40,30 +40,38 @@ def layout_pitch_mm(layout: dict) -> float | None:
     return pixel_size_mm(layout)
 
 
-def write_ps_maps(out: Path, albedo, normals, mask, residual, pitch_mm, alpha=None, labels=None,
-                  specular=None) -> dict:
+def write_ps_maps(out: Path, maps: dict, mask, pitch_mm, cluster_alpha=None,
+                  labels=None) -> dict:
     """Write the stage's maps through the map contract; returns the report's ``maps`` entry.
 
-    ``alpha`` (H, W) is the fitted GGX roughness (``DEFAULT_ALPHA`` when None), ``labels``
-    the 1-based material labels where a lobe was fitted, and ``specular`` the reflection map
-    (observed minus Lambertian, mean over the frames).
+    ``maps`` holds the (H, W[, 3]) float32 ``albedo``, ``normals``, ``residual`` and, with a
+    fitted lobe, ``reflection`` (observed minus Lambertian, mean over the frames); each is
+    taken out of the dict as it is written, the small ones first, so that a 100 MP run holds
+    only what is still to be written (the albedo's EXR, written while every map was held,
+    made the 6.26 GiB peak of ``near`` at 100 MP). ``cluster_alpha`` (materials,) and
+    ``labels`` (H, W, 0-based) give the fitted GGX roughness per pixel (``DEFAULT_ALPHA``
+    without them).
     """
     from capture_pipeline.maps import write_map
 
     zero = np.float32(0.0)          # float32 temporaries: these maps can be 100 MP
-    written = [write_map(out, "albedo", albedo, pitch_mm=pitch_mm),
-               write_map(out, "normal", normals, pitch_mm=pitch_mm),
-               write_map(out, "mask", mask, pitch_mm=pitch_mm),
-               write_map(out, "residual", np.where(mask, residual, zero), pitch_mm=pitch_mm)]
-    fitted = alpha is not None
+    fitted = cluster_alpha is not None
+    written = [write_map(out, "mask", mask, pitch_mm=pitch_mm),
+               write_map(out, "residual", np.where(mask, maps.pop("residual"), zero),
+                         pitch_mm=pitch_mm)]
     written.append(write_map(out, "roughness", np.where(
-        mask, np.float32(DEFAULT_ALPHA) if alpha is None else alpha, zero),
+        mask, cluster_alpha[labels] if fitted else np.float32(DEFAULT_ALPHA), zero),
         pitch_mm=pitch_mm, fitted=fitted))
-    if labels is not None:
-        written.append(write_map(out, "materials", np.where(mask, labels, 0), pitch_mm=pitch_mm))
-    if specular is not None:
-        written.append(write_map(out, "specular", specular, pitch_mm=pitch_mm))
-    return {"written": [meta["map"] for meta in written], "pixel_pitch_mm": pitch_mm,
+    if fitted:
+        written.append(write_map(out, "materials", np.where(mask, labels + 1, 0),
+                                 pitch_mm=pitch_mm))
+    if "reflection" in maps:
+        written.append(write_map(out, "specular", maps.pop("reflection"), pitch_mm=pitch_mm))
+    written.append(write_map(out, "albedo", maps.pop("albedo"), pitch_mm=pitch_mm))
+    written.append(write_map(out, "normal", maps.pop("normals"), pitch_mm=pitch_mm))
+    order = ["albedo", "normal", "mask", "residual", "roughness", "materials", "specular"]
+    names = sorted((meta["map"] for meta in written), key=order.index)
+    return {"written": names, "pixel_pitch_mm": pitch_mm,
             "roughness": "fitted GGX lobe" if fitted else
             f"assumed: GGX alpha {DEFAULT_ALPHA} everywhere (no lobe fitted by this method)"}
 

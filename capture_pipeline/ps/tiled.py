@@ -488,12 +488,12 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
             maps["saturated"] = saturated
             mask &= np.isfinite(maps["normals"]).all(axis=2)
     seconds = time.perf_counter() - t0
-    normals, albedo, residual = maps["normals"], maps["albedo"], maps["residual"]
-    written = write_ps_maps(out, albedo, normals, mask, residual, layout_pitch_mm(source),
-                            None if lobe is None else cluster_alpha[labels],
-                            None if lobe is None else labels + 1,
-                            maps.get("reflection"))
+    mean_residual = float(maps["residual"][mask].mean())
     shadowed, saturated = maps["shadowed"], maps["saturated"]
+    written = write_ps_maps(out, maps, mask, layout_pitch_mm(source),
+                            None if lobe is None else cluster_alpha,
+                            None if lobe is None else labels)
+    del maps
     resumed = counts["resumed"]
     report = {"dataset": str(source.get("path", source["folder"])), "method": method,
               "route": "bands", "images": k, "backend": _backend(method),
@@ -504,7 +504,7 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
               "maps": written, "light_directions": source["lights"].tolist(),
               "pixels": int(mask.sum()),
               "shadowed_observations": shadowed, "saturated_pixels": saturated,
-              "mean_residual": float(residual[mask].mean()), "seconds": round(seconds, 3),
+              "mean_residual": mean_residual, "seconds": round(seconds, 3),
               "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     shutil.rmtree(tiles)
