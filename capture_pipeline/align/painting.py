@@ -24,14 +24,6 @@ COARSE_POINTS = 50000
 COARSE_ITERATIONS = 20
 
 
-def _inverse(matrix: np.ndarray) -> np.ndarray:
-    linear = np.linalg.inv(matrix[:3, :3])
-    inverse = np.eye(4)
-    inverse[:3, :3] = linear
-    inverse[:3, 3] = -linear @ matrix[:3, 3]
-    return inverse
-
-
 def _trimmed_rms(matrix, points, tree, target, normals, overlap: float) -> float:
     from capture_pipeline.align.icp import apply_similarity
 
@@ -71,7 +63,7 @@ def align_painting(source: np.ndarray, target: np.ndarray, target_normals: np.nd
     rough = icp_point_to_plane(source, thinned, point_normals(thinned, k=48), init,
                                overlap=overlap, max_iterations=COARSE_ITERATIONS,
                                sample=min(sample, 20000), seed=seed, progress=progress)
-    motion, response = register_relief(source, apply_similarity(_inverse(rough.matrix), target))
+    motion, response = register_relief(source, apply_similarity(np.linalg.inv(rough.matrix), target))
     corrected = rough.matrix @ motion
     sample_points = source[rng.choice(len(source), min(len(source), 20000), replace=False)]
     tree = cKDTree(target)

@@ -80,17 +80,6 @@ def _turned(image: np.ndarray, turn_deg: float, centre: np.ndarray):
     return cv2.warpAffine(image, forward, image.shape[::-1], flags=cv2.INTER_LINEAR), forward
 
 
-def _rigid_2d(points: np.ndarray, moved: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """(2, 3) rotation and translation taking (K, 2) ``points`` onto ``moved``, weighted least
-    squares (the 2-D case of :mod:`.pairs`)."""
-    w = weights / weights.sum()
-    mean_p, mean_m = w @ points, w @ moved
-    covariance = ((moved - mean_m) * w[:, None]).T @ (points - mean_p)
-    u, _, vt = np.linalg.svd(covariance)
-    rotation = u @ np.diag([1.0, np.sign(np.linalg.det(u @ vt))]) @ vt
-    return np.hstack([rotation, (mean_m - rotation @ mean_p)[:, None]])
-
-
 def register_relief(source: np.ndarray, target: np.ndarray, pitch_mm: float | None = None,
                     sigma_mm: float = 5.0, max_turn_deg: float = 8.0,
                     turn_step_deg: float = 0.5, blocks: int = 4) -> tuple[np.ndarray, float]:
@@ -148,7 +137,14 @@ def register_relief(source: np.ndarray, target: np.ndarray, pitch_mm: float | No
     weights = np.array(weights)
     good = weights > 0.3 * max(weights.max(initial=0.0), 1e-12)
     if good.sum() >= 3:
-        refine = _rigid_2d(np.array(points)[good], np.array(moved)[good], weights[good])
+        from capture_pipeline.align.pairs import similarity_from_pairs
+
+        def flat(xy):
+            return np.column_stack([xy, np.zeros(len(xy))])
+
+        rigid = similarity_from_pairs(flat(np.array(points)[good]), flat(np.array(moved)[good]),
+                                      with_scale=False, weights=weights[good])
+        refine = rigid[:2, [0, 1, 3]]
     else:       # too few blocks match: the whole image's shift alone
         refine = np.hstack([np.eye(2), np.zeros((2, 1))])
     in_cells = np.vstack([refine, [0, 0, 1]]) @ np.vstack([forward, [0, 0, 1]])

@@ -25,8 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["BLENDS", "compose_maps", "exposure_gains", "mosaic_depth", "rotate_normals",
-           "warp_tile"]
+__all__ = ["BLENDS", "compose_maps", "exposure_gains", "mosaic_depth", "place_on_canvas",
+           "rotate_normals", "warp_tile"]
 
 
 def warp_tile(values: np.ndarray, transform: np.ndarray, size, nearest: bool = False):
@@ -60,6 +60,20 @@ def rotate_normals(normals: np.ndarray, transform: np.ndarray) -> np.ndarray:
     turned = np.stack([c * x - s * y, s * x + c * y, z], axis=-1)
     with np.errstate(invalid="ignore", divide="ignore"):     # NaN stays NaN outside a tile
         return turned / np.linalg.norm(turned, axis=-1, keepdims=True)
+
+
+def place_on_canvas(transforms, tile_shape) -> tuple[np.ndarray, tuple[int, int]]:
+    """Tile-to-mosaic (3, 3) ``transforms`` moved so that the mosaic starts at (0, 0), and the
+    mosaic's (H, W), both to the nearest pixel: registration's fractions of a pixel at the
+    border are cut rather than adding a row of mostly empty pixels (192 x 98 px for a
+    192 x 96 panel)."""
+    h, w = tile_shape
+    corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float)
+    placed = np.concatenate([corners @ np.asarray(t).T for t in transforms])[:, :2]
+    low = np.round(placed.min(axis=0))
+    shift = np.array([[1, 0, -low[0]], [0, 1, -low[1]], [0, 0, 1]])
+    size = tuple(int(v) for v in np.round(placed.max(axis=0) - low)[::-1])
+    return np.array([shift @ t for t in transforms]), size
 
 
 def _feather(shape) -> np.ndarray:

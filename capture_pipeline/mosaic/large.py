@@ -85,18 +85,6 @@ def _level(factor: float) -> np.ndarray:
     return np.array([[factor, 0, (factor - 1) / 2], [0, factor, (factor - 1) / 2], [0, 0, 1]])
 
 
-def _placed(transforms, tile_shape) -> tuple[np.ndarray, tuple[int, int]]:
-    """Tile-to-mosaic transforms moved so that the mosaic starts at (0, 0), and its (H, W),
-    both to the nearest pixel."""
-    h, w = tile_shape
-    corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float)
-    placed = np.concatenate([corners @ t.T for t in transforms])[:, :2]
-    low = np.round(placed.min(axis=0))
-    shift = np.array([[1, 0, -low[0]], [0, 1, -low[1]], [0, 0, 1]])
-    size = tuple(int(v) for v in np.round(placed.max(axis=0) - low)[::-1])
-    return np.array([shift @ t for t in transforms]), size
-
-
 def _feather(width: int, height: int):
     """Distance to the tile's border plus one, as a lazy image."""
     import pyvips
@@ -126,7 +114,7 @@ def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
     import cv2
     import pyvips
 
-    from capture_pipeline.mosaic.compose import compose_maps
+    from capture_pipeline.mosaic.compose import compose_maps, place_on_canvas
     from capture_pipeline.mosaic.deepzoom import VIEWER
     from capture_pipeline.mosaic.registration import register_tiles
     from lightsim.atomic import atomic_path, write_text_atomic
@@ -157,17 +145,18 @@ def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
     offsets = np.asarray(offsets, np.float64)
     registration = register_tiles([s["albedo"] for s in small], offsets / factor, model=model)
     # to full size: the reduced copies' pixel p covers full pixels factor (p + 1/2) - 1/2
-    transforms, (height, width) = _placed([_level(factor) @ t @ np.linalg.inv(_level(factor))
-                                          for t in registration["transforms"]], (h, w))
-    # gains and seams from copies reduced further: composing even the 1/4 copies in memory
-    # took 5.6 GB for four 100 MP tiles (seven float64 maps of the mosaic per tile)
+    to_full = _level(factor)
+    transforms, (height, width) = place_on_canvas(
+        [to_full @ t @ np.linalg.inv(to_full) for t in registration["transforms"]], (h, w))
+    # gains and seams from copies reduced further: composing the registration's 1/3.8 copies
+    # of four 100 MP tiles in memory raised the peak from 1.0 to 6.6 GiB (measured)
     coarse = max(1.0, max(h, w) / SEAMS_PX)
     shrink = np.linalg.inv(_level(coarse))
     coarse_tiles = [{key: cv2.resize(value, None, fx=factor / coarse, fy=factor / coarse,
                                      interpolation=cv2.INTER_AREA)
                      for key, value in entry.items()} for entry in small]
     del small
-    coarse_transforms, coarse_size = _placed(
+    coarse_transforms, coarse_size = place_on_canvas(
         [shrink @ t @ _level(coarse) for t in transforms], coarse_tiles[0]["albedo"].shape[:2])
     reduced = compose_maps(coarse_tiles, coarse_transforms, coarse_size)
     if progress:

@@ -85,7 +85,7 @@ def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True,
     from capture_pipeline.mosaic.deepzoom import encode_layers, write_deep_zoom
     from capture_pipeline.mosaic.large import compose_large, estimate_bytes
     from capture_pipeline.ps.tiled import parse_memory
-    from capture_pipeline.mosaic.compose import compose_maps, mosaic_depth
+    from capture_pipeline.mosaic.compose import compose_maps, mosaic_depth, place_on_canvas
     from capture_pipeline.mosaic.registration import register_tiles
     from lightsim.atomic import write_text_atomic
 
@@ -124,16 +124,8 @@ def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True,
         maps.append(entry)
     offsets = np.array([tile["offset_px"] for tile in spec["tiles"]], dtype=np.float64)
     registration = register_tiles([m["albedo"] for m in maps], offsets, model=spec["model"])
-    transforms = registration["transforms"]
     h, w = maps[0]["albedo"].shape[:2]
-    corners = np.array([[0, 0, 1], [w, 0, 1], [w, h, 1], [0, h, 1]], float)
-    placed = np.concatenate([corners @ t.T for t in transforms])[:, :2]
-    # the canvas to the nearest pixel: registration's fractions of a pixel at the border are
-    # cut rather than adding a row of mostly empty pixels (192 x 98 px for a 192 x 96 panel)
-    low = np.round(placed.min(axis=0))
-    shift = np.array([[1, 0, -low[0]], [0, 1, -low[1]], [0, 0, 1]])
-    transforms = np.array([shift @ t for t in transforms])
-    size = tuple(int(v) for v in np.round(placed.max(axis=0) - low)[::-1])
+    transforms, size = place_on_canvas(registration["transforms"], (h, w))
     mosaic = compose_maps(maps, transforms, size, blend=spec["blend"])
     out.mkdir(parents=True, exist_ok=True)
     write_map(out, "albedo", mosaic["albedo"], pitch_mm=pitch)
