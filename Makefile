@@ -44,9 +44,9 @@ demo: bootstrap
 		--camera $(DEMO_CAMERA) --noise $(DEMO_NOISE) --time-budget $(DEMO_BUDGET) \
 		--resolution $(DEMO_RESOLUTION) --force
 	$(BIN)/lightsim tonemap $(DEMO_OUT)/camerino__lighting-day.exr \
-		--out $(DEMO_OUT)/visitor_day.png
+		--out $(DEMO_OUT)/visitor_day.png --force
 	$(BIN)/lightsim tonemap $(DEMO_OUT)/camerino__lighting-night_candles.exr \
-		--out $(DEMO_OUT)/visitor_night_candles.png
+		--out $(DEMO_OUT)/visitor_night_candles.png --force
 	$(BIN)/lightsim compare $(DEMO_OUT)/camerino__lighting-day.exr \
 		$(DEMO_OUT)/camerino__lighting-night_candles.exr --labels day night_candles \
 		--out $(DEMO_OUT) --force
@@ -55,12 +55,12 @@ demo: bootstrap
 	$(BIN)/lightsim capture run $(DEMO_OUT)/capture/session/session.yaml \
 		--out $(DEMO_OUT)/capture/scene/assets/panel
 	$(BIN)/lightsim scene build --out $(DEMO_OUT)/capture/scene/camerino_panel.usda \
-		--asset Alfonso=./assets/panel/asset/painting.usda
+		--asset Alfonso=./assets/panel/asset/painting.usda --force
 	$(BIN)/lightsim render $(DEMO_OUT)/capture/scene/camerino_panel.usda --out $(DEMO_OUT) \
 		--variant lighting=night_candles --camera /Camerino/Cameras/PaintingDetail \
 		--time-budget 20s --resolution 240x160 --force
 	$(BIN)/lightsim tonemap $(DEMO_OUT)/camerino_panel__lighting-night_candles.exr \
-		--out $(DEMO_OUT)/visitor_panel_night_candles.png
+		--out $(DEMO_OUT)/visitor_panel_night_candles.png --force
 	@echo "demo outputs in $(DEMO_OUT)/:" && ls -1 $(DEMO_OUT)
 	@echo "open $(DEMO_OUT)/index.html to compare day and night as a visitor saw them;"
 	@echo "$(DEMO_OUT)/capture/scene/assets/panel/preview/sheet.png and"

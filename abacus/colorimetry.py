@@ -21,13 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from abacus.photometry import K_M, K_M_SCOTOPIC
+
 __all__ = ["K_M", "K_M_SCOTOPIC", "cct_duv", "cri_ra", "tm30", "sp_ratio",
            "luminous_efficacy_of_radiation", "colorimetry"]
-
-K_M = 683.0
-"""Photopic maximum luminous efficacy, lm/W."""
-K_M_SCOTOPIC = 1700.0
-"""Scotopic maximum luminous efficacy, lm/W (CIE 1951, rounded as in CIE 015)."""
 
 _WAVELENGTHS = np.arange(360.0, 831.0, 1.0)
 

@@ -206,6 +206,7 @@ def _write_exr(path: Path, channels: dict, meta: dict, keeps_nan: bool) -> None:
     import OpenEXR
 
     from lightsim.atomic import atomic_path
+    from lightsim.exr import write_exr_file
 
     def float32(values):            # one copy per channel (these maps can be 100 MP)
         copy = np.array(values, dtype=np.float32, order="C")
@@ -214,7 +215,7 @@ def _write_exr(path: Path, channels: dict, meta: dict, keeps_nan: bool) -> None:
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage,
               KEY: json.dumps(meta)}
     with atomic_path(path) as tmp:
-        OpenEXR.File(header, {k: float32(v) for k, v in channels.items()}).write(str(tmp))
+        write_exr_file(OpenEXR.File(header, {k: float32(v) for k, v in channels.items()}), tmp)
 
 
 def _read_exr(path: Path, name: str, spec: MapSpec, dtype=np.float64):
@@ -287,13 +288,14 @@ def _write_png(path: Path, pixels: np.ndarray, meta: dict) -> None:
 
 
 def _read_png(path: Path, name: str, spec: MapSpec):
-    import cv2
-
     from lightsim.display import srgb_decode
 
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if image is None:
-        raise MapError(f"{path}: not a readable image")
+    from capture_pipeline.imageio import imread
+
+    try:
+        image = imread(path)
+    except ValueError as error:
+        raise MapError(str(error)) from None
     if image.ndim == 3:
         image = image[..., 2::-1] if image.shape[2] >= 3 else image[..., 0]
     meta = _png_text(path)

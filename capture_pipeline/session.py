@@ -442,50 +442,58 @@ def run_session(session_path, out_dir, force: bool = False, progress: bool = Fal
         A stage failed; the finished stages are kept.
     """
     from lightsim.atomic import write_text_atomic
+    from lightsim.output import OutputSet
 
     session = read_session(session_path)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    upstream = _inputs_digest(_capture_inputs(session))
-    summary = {"session": session["path"], "painting": session["painting"], "stages": {}}
-    for name, runner in STAGES.items():
-        if name in ("colour", "lights") and name not in session or (
-                name == "mosaic" and "tiles" not in session):
-            continue
-        folder = out / name
-        key = hashlib.sha256(json.dumps([name, _parameters(session, name), upstream],
-                                        sort_keys=True, default=str).encode()).hexdigest()
-        done, started = folder / ".stage.json", folder / ".stage-started.json"
-        t0 = time.perf_counter()
-        if not force and done.is_file() and json.loads(done.read_text()).get("key") == key:
-            status = "kept"
-        else:
-            resumable = (not force and started.is_file() and not done.is_file()
-                         and json.loads(started.read_text()).get("key") == key)
-            if folder.exists() and not resumable:
-                shutil.rmtree(folder)       # stale or forced: its outputs no longer hold
-            folder.mkdir(parents=True, exist_ok=True)
-            write_text_atomic(started, json.dumps({"key": key}) + "\n")
-            try:
-                runner(session, folder, progress)
-            except (ValueError, FileExistsError, OSError) as error:
-                raise StageError(f"stage {name}: {error}") from None
-            write_text_atomic(done, json.dumps({"key": key, "finished": time.time()}) + "\n")
-            started.unlink()
-            status = "ran"
-        seconds = time.perf_counter() - t0
-        summary["stages"][name] = {"status": status, "seconds": round(seconds, 3),
-                                   "folder": str(folder), "report": str(folder / "report.json")}
-        if on_stage is not None:
-            on_stage(name, status, seconds)
-        upstream = key
-    reports = {name: json.loads((out / name / "report.json").read_text())
-               for name in summary["stages"]}
-    summary["figures"] = {
-        "pixels": reports["ps"]["pixels"], "mean_residual": reports["ps"]["mean_residual"],
-        "depth_units": reports["integration"]["depth_units"],
-        "relief_mm": reports["asset"]["relief_mm"], "triangles": reports["asset"]["triangles"]}
-    summary["asset"] = str(out / "asset" / "painting.usda")
-    summary["preview"] = str(out / "preview" / "sheet.png")
-    write_text_atomic(out / "report.json", json.dumps(summary, indent=2) + "\n")
+    # the summary is rewritten on every run; the stages are resume state, kept or replaced by
+    # their keys; the set's lock keeps a second run out of the folder
+    output = OutputSet(out_dir, ["report.json"], force=True)
+    out = output.folder
+    with output as stage:
+        upstream = _inputs_digest(_capture_inputs(session))
+        summary = {"session": session["path"], "painting": session["painting"], "stages": {}}
+        for name, runner in STAGES.items():
+            if name in ("colour", "lights") and name not in session or (
+                    name == "mosaic" and "tiles" not in session):
+                continue
+            folder = out / name
+            key = hashlib.sha256(json.dumps([name, _parameters(session, name), upstream],
+                                            sort_keys=True, default=str).encode()).hexdigest()
+            done, started = folder / ".stage.json", folder / ".stage-started.json"
+            t0 = time.perf_counter()
+            if not force and done.is_file() and json.loads(done.read_text()).get("key") == key:
+                status = "kept"
+            else:
+                resumable = (not force and started.is_file() and not done.is_file()
+                             and json.loads(started.read_text()).get("key") == key)
+                if folder.exists() and not force and not (done.is_file() or started.is_file()):
+                    raise ValueError(f"{folder} exists and was not written by lightsim capture "
+                                     "run; move it away or pass --force to replace it")
+                if folder.exists() and not resumable:
+                    shutil.rmtree(folder)       # stale or forced: its outputs no longer hold
+                folder.mkdir(parents=True, exist_ok=True)
+                write_text_atomic(started, json.dumps({"key": key}) + "\n")
+                try:
+                    runner(session, folder, progress)
+                except (ValueError, FileExistsError, OSError) as error:
+                    raise StageError(f"stage {name}: {error}") from None
+                write_text_atomic(done, json.dumps({"key": key, "finished": time.time()}) + "\n")
+                started.unlink()
+                status = "ran"
+            seconds = time.perf_counter() - t0
+            summary["stages"][name] = {"status": status, "seconds": round(seconds, 3),
+                                       "folder": str(folder),
+                                       "report": str(folder / "report.json")}
+            if on_stage is not None:
+                on_stage(name, status, seconds)
+            upstream = key
+        reports = {name: json.loads((out / name / "report.json").read_text())
+                   for name in summary["stages"]}
+        summary["figures"] = {
+            "pixels": reports["ps"]["pixels"], "mean_residual": reports["ps"]["mean_residual"],
+            "depth_units": reports["integration"]["depth_units"],
+            "relief_mm": reports["asset"]["relief_mm"], "triangles": reports["asset"]["triangles"]}
+        summary["asset"] = str(out / "asset" / "painting.usda")
+        summary["preview"] = str(out / "preview" / "sheet.png")
+        write_text_atomic(stage / "report.json", json.dumps(summary, indent=2) + "\n")
     return summary

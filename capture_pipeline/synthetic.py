@@ -292,8 +292,9 @@ def _render_rig(out: Path, albedo, relief, pitch_mm: float, alpha: float, ior: f
 def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha: float = 0.25,
                            ior: float = 1.55, noise: float = 0.002, spp: int = 16,
                            seed: int = 0, support: str = "wood", progress=None,
-                           crosstalk: np.ndarray | None = None) -> dict:
-    """Render the panel's frames, rig manifest, session file and truth maps into ``out``.
+                           crosstalk: np.ndarray | None = None, force: bool = False) -> dict:
+    """Render the panel's frames, rig manifest, session file and truth maps into ``out``, as
+    one output set (:class:`lightsim.output.OutputSet`; existing ones replaced with ``force``).
 
     Parameters
     ----------
@@ -314,15 +315,31 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
     -------
     dict : the files written and the panel's figures.
     """
+    from lightsim.output import OutputSet
+
+    output = OutputSet(out, ["session.yaml", "rig.json", "frames", "truth", "chart.png"],
+                       force)
+    h, w = size_px
+    albedo, relief = painted_panel(h, w, pitch_mm, strokes=max(8, h * w // 200), seed=seed)
+    with output as out:
+        _write_session(out, albedo, relief, pitch_mm, alpha, ior, noise, spp, seed, support,
+                       progress, crosstalk)
+    out = output.folder
+    return {"frames": len(rig_leds()), "size_px": [w, h], "size_mm": [(w - 1) * pitch_mm,
+                                                                      (h - 1) * pitch_mm],
+            "pitch_mm": pitch_mm, "relief_mm": float(np.ptp(relief)), "alpha": alpha,
+            "ior": ior, "session": str(out / "session.yaml"), "truth": str(out / "truth")}
+
+
+def _write_session(out: Path, albedo, relief, pitch_mm, alpha, ior, noise, spp, seed, support,
+                   progress, crosstalk) -> None:
     import cv2
 
     from lightsim.atomic import atomic_path, write_text_atomic
 
-    out = Path(out)
-    h, w = size_px
-    albedo, relief = painted_panel(h, w, pitch_mm, strokes=max(8, h * w // 200), seed=seed)
-    names = _render_rig(out, albedo, relief, pitch_mm, alpha, ior, noise, spp, seed, progress,
-                        crosstalk)
+    h, w = albedo.shape[:2]
+    _render_rig(out, albedo, relief, pitch_mm, alpha, ior, noise, spp, seed, progress,
+                crosstalk)
     size_mm = [(w - 1) * pitch_mm, (h - 1) * pitch_mm]
     colour_stage = ""
     if crosstalk is not None:
@@ -339,11 +356,7 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
         "rig: rig.json\n" + colour_stage +
         "photometric_stereo: {method: near}\n"
         "integration: {method: lsq}\n"))
-    truth = out / "truth"
-    _write_truth(truth, albedo, relief, pitch_mm, alpha)
-    return {"frames": len(names), "size_px": [w, h], "size_mm": size_mm,
-            "pitch_mm": pitch_mm, "relief_mm": float(np.ptp(relief)), "alpha": alpha,
-            "ior": ior, "session": str(out / "session.yaml"), "truth": str(truth)}
+    _write_truth(out / "truth", albedo, relief, pitch_mm, alpha)
 
 
 def render_tiled_session(out, grid=(1, 2), tile_px=(96, 128), overlap: float = 0.5,

@@ -56,6 +56,17 @@ VISION_EXTRA_CHANNELS = ("scotopic.Y", "cone.L", "cone.M", "cone.S")
 """Optional channels after X, Y, Z (see :mod:`lightsim.mitsuba.film`)."""
 
 
+def write_exr_file(exr, path) -> None:
+    """``exr.write(path)``, its failures (a full disk, a file-size limit) as the OSError they
+    are: the OpenEXR bindings raise them as RuntimeError."""
+    import errno
+
+    try:
+        exr.write(str(path))
+    except RuntimeError as error:
+        raise OSError(errno.EIO, " ".join(str(error).split()), str(path)) from None
+
+
 def write_render_exr(path: str | os.PathLike, xyz: np.ndarray, provenance: dict,
                      vision: np.ndarray | None = None, extra: dict | None = None) -> Path:
     """Write an absolute render atomically.
@@ -96,7 +107,7 @@ def write_render_exr(path: str | os.PathLike, xyz: np.ndarray, provenance: dict,
     for key, value in provenance.items():
         header[f"lightsim:{key}"] = value if isinstance(value, str) else json.dumps(value)
     with atomic_path(path) as tmp:
-        OpenEXR.File(header, channels).write(str(tmp))
+        write_exr_file(OpenEXR.File(header, channels), tmp)
     return Path(path)
 
 
@@ -131,6 +142,10 @@ def read_vision_exr(path: str | os.PathLike, required=("X", "Y", "Z", "scotopic.
     if missing:
         raise SceneError(f"missing channel(s) {missing}; render the scene with lightsim render "
                          "(which writes the scotopic channel)", file=str(path))
+    bad = int(sum(np.count_nonzero(~np.isfinite(channels[c])) for c in required))
+    if bad:
+        raise SceneError(f"{bad} values of {', '.join(required)} are NaN or infinite: the "
+                         "render is corrupt; render it again", file=str(path))
     return channels, header
 
 

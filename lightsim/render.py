@@ -19,9 +19,10 @@ from pathlib import Path
 import numpy as np
 
 from lightsim.atomic import atomic_path, write_text_atomic
-from lightsim.errors import OutputExistsError, SceneError
-from lightsim.exr import write_render_exr
 from lightsim.display import write_display_png
+from lightsim.errors import SceneError
+from lightsim.exr import write_render_exr
+from lightsim.output import OutputSet
 
 __all__ = ["QUALITY_PRESETS", "RenderSettings", "RenderResult", "view_noise", "output_name",
            "render_xyz", "render_channels", "render_scene"]
@@ -287,7 +288,7 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
                 else:
                     LOGGER.warning("discarding %s: the scene, its assets or the settings "
                                    "changed since it was written", checkpoint)
-        except (OSError, KeyError, ValueError) as error:
+        except Exception as error:      # zipfile, numpy and pickle raise their own types
             LOGGER.warning("discarding unreadable checkpoint %s (%s)", checkpoint, error)
 
     def noise_now():
@@ -442,8 +443,9 @@ def render_scene(scene_path, out_dir, variants: dict | None = None, camera: str 
                  progress: bool = False) -> RenderResult:
     """Render a stage and write ``NAME.exr``, ``NAME.png`` and ``NAME.json`` in ``out_dir``.
 
-    Existing outputs are kept unless ``force``; every file is written atomically, and an
-    interrupted render resumes from its checkpoint (``.NAME.checkpoint.npz``).
+    Existing outputs are kept unless ``force``; the three are written as a set
+    (:class:`lightsim.output.OutputSet`), and an interrupted render resumes from its checkpoint
+    (``.NAME.checkpoint.npz``, keyed by a digest of every input; ``force`` discards it).
 
     Raises
     ------
@@ -452,35 +454,36 @@ def render_scene(scene_path, out_dir, variants: dict | None = None, camera: str 
     SceneError
         Invalid scene or parameters; nothing is written.
     """
-    out_dir = Path(out_dir)
     variants = dict(variants or {})
     name = output_name(scene_path, variants)
-    paths = {ext: out_dir / f"{name}.{ext}" for ext in ("exr", "png", "json")}
-    existing = [str(p) for p in paths.values() if p.exists()]
-    if existing and not force:
-        raise OutputExistsError(f"{', '.join(existing)} exist(s); pass --force to overwrite")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    checkpoint = out_dir / f".{name}.checkpoint.npz"
-    channels, record = render_channels(scene_path, variants, camera, settings, progress,
-                                       checkpoint, guides=True)
-    xyz = channels[..., :3]
-    extra = _painting_channels(scene_path, variants, camera, settings or RenderSettings(),
-                               record)
-    record["outputs"] = {k: str(v) for k, v in paths.items()}
-    provenance = {k: record.get(k) for k in ("scene", "variants", "camera", "resolution",
-                                             "fov_x_deg", "spp", "seed", "max_depth",
-                                             "mitsuba_variant", "versions", "illuminant_xy")}
-    extra["Y.stderr"] = channels[..., 7]
-    from lightsim.mitsuba.guides import GUIDE_CHANNELS
+    output = OutputSet(out_dir, [f"{name}.{ext}" for ext in ("exr", "png", "json")], force)
+    paths = {ext: output.folder / f"{name}.{ext}" for ext in ("exr", "png", "json")}
+    checkpoint = output.folder / f".{name}.checkpoint.npz"
+    if force:
+        checkpoint.unlink(missing_ok=True)
+    with output as stage:
+        channels, record = render_channels(scene_path, variants, camera, settings, progress,
+                                           checkpoint, guides=True)
+        xyz = channels[..., :3]
+        extra = _painting_channels(scene_path, variants, camera, settings or RenderSettings(),
+                                   record)
+        record["outputs"] = {k: str(v) for k, v in paths.items()}
+        provenance = {k: record.get(k) for k in ("scene", "variants", "camera", "resolution",
+                                                 "fov_x_deg", "spp", "seed", "max_depth",
+                                                 "mitsuba_variant", "versions", "illuminant_xy")}
+        extra["Y.stderr"] = channels[..., 7]
+        from lightsim.mitsuba.guides import GUIDE_CHANNELS
 
-    extra.update({name: channels[..., 8 + k] for k, name in enumerate(GUIDE_CHANNELS)})
-    write_render_exr(paths["exr"], xyz, provenance, vision=channels[..., 3:7], extra=extra)
-    from lightsim.exr import xyz_to_rec709
+        extra.update({name: channels[..., 8 + k] for k, name in enumerate(GUIDE_CHANNELS)})
+        write_render_exr(stage / paths["exr"].name, xyz, provenance, vision=channels[..., 3:7],
+                         extra=extra)
+        from lightsim.exr import xyz_to_rec709
 
-    record["display"] = write_display_png(paths["png"], xyz_to_rec709(_white_balanced(
-        xyz, record.get("illuminant_xy"))), xyz[..., 1],
-                                          metadata={"scene": record["scene"],
-                                                    "variants": record["variants"]})
-    write_text_atomic(paths["json"], json.dumps(record, indent=2, sort_keys=True) + "\n")
+        record["display"] = write_display_png(
+            stage / paths["png"].name,
+            xyz_to_rec709(_white_balanced(xyz, record.get("illuminant_xy"))), xyz[..., 1],
+            metadata={"scene": record["scene"], "variants": record["variants"]})
+        write_text_atomic(stage / paths["json"].name,
+                          json.dumps(record, indent=2, sort_keys=True) + "\n")
     checkpoint.unlink(missing_ok=True)
     return RenderResult(paths["exr"], paths["png"], paths["json"], xyz, record)

@@ -416,8 +416,12 @@ LIGHTING = {
 
 
 def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = None,
-                   keep_size: bool = False, notes: list | None = None) -> Path:
+                   keep_size: bool = False, notes: list | None = None,
+                   force: bool = False) -> Path:
     """Write the camerino stage (and its textures beside it); returns the .usda path.
+
+    The .usda and ``textures/`` are one output set (:class:`lightsim.output.OutputSet`): an
+    existing .usda is replaced only with ``force``.
 
     Parameters
     ----------
@@ -434,6 +438,7 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
     from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdLux
 
     from lightsim.atomic import atomic_path
+    from lightsim.output import OutputSet
     from scenes.textures import write_textures
 
     assets = dict(assets or {})
@@ -449,7 +454,7 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
         fits[name] = asset_fit(name, asset_size_mm(out.parent / asset), keep_size)
         if notes is not None:
             notes.append(fits[name]["note"])
-    write_textures(out.parent / "textures")
+    output = OutputSet.for_files([out], force)
 
     layer = Sdf.Layer.CreateAnonymous(".usda")
     stage = Usd.Stage.Open(layer)
@@ -590,6 +595,8 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
         spec = layer.GetPrimAtPath(f"{paintings}/{name}/Canvas")
         spec.referenceList.Prepend(Sdf.Reference(asset))
     text = layer.ExportToString()
-    with atomic_path(out) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+    with output as stage:
+        write_textures(stage / "textures")
+        with atomic_path(stage / out.name) as tmp:
+            tmp.write_text(text, encoding="utf-8")
     return out

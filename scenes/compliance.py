@@ -7,6 +7,8 @@ is run on the composed stage, variants included (each variant of each set is sel
 
 from __future__ import annotations
 
+from pathlib import Path
+
 __all__ = ["check_compliance"]
 
 
@@ -24,12 +26,24 @@ def _run(stage, context):
 
 
 def check_compliance(path) -> tuple[list[str], list[str]]:
-    """(errors, warnings) of every UsdValidation validator on ``path`` and its variants."""
-    from pxr import Usd, UsdValidation
+    """(errors, warnings) of every UsdValidation validator on ``path`` and its variants.
 
+    Raises
+    ------
+    ValueError
+        ``path`` is missing or not a readable USD layer (named).
+    """
+    from pxr import Tf, Usd, UsdValidation
+
+    if not Path(path).is_file():
+        raise ValueError(f"{path}: no such file; give a .usd, .usda, .usdc or .usdz scene")
+    try:
+        stage = Usd.Stage.Open(str(path))
+    except Tf.ErrorException as error:
+        reason = " ".join(str(error).split())[:300]
+        raise ValueError(f"{path}: not a readable USD layer ({reason})") from None
     registry = UsdValidation.ValidationRegistry()
     context = UsdValidation.ValidationContext(registry.GetOrLoadAllValidators())
-    stage = Usd.Stage.Open(str(path))
     errors, warnings = _run(stage, context)
     for prim in stage.Traverse():
         for set_name in prim.GetVariantSets().GetNames():

@@ -556,15 +556,19 @@ def test_blender_shows_the_asset_the_right_way_up(tmp_path, kind):
 
 
 @pytest.mark.parametrize("extra, said", [
-    (["--size-mm", "nan", "10"], "positive, finite"), (["--size-mm", "inf", "10"], "finite"),
-    (["--ior", "-1"], "refractive index"), (["--panel-mm", "0"], "--panel-mm"),
+    (["--size-mm", "nan", "10"], "--size-mm"), (["--size-mm", "inf", "10"], "--size-mm"),
+    (["--ior", "-1"], "--ior"), (["--panel-mm", "0"], "--panel-mm"),
     (["--decimate", "nan"], "--decimate")])
 def test_asset_refuses_impossible_numbers(tmp_path, capsys, extra, said):
+    """Refused at the door by the CLI's argument types (argparse exits 2)."""
     width, height = _maps(tmp_path / "maps")
     args = ["capture", "asset", str(tmp_path / "maps"), "--support", "canvas", "--out",
             str(tmp_path / "asset"), "--size-mm", str(width), str(height)]
-    assert main(args + extra) == 2
-    assert said in capsys.readouterr().err
+    with pytest.raises(SystemExit) as stop:
+        main(args + extra)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert said in err and "finite number in" in err
     assert not (tmp_path / "asset").exists()
 
 

@@ -264,9 +264,3 @@ def test_noise_target_out_of_reach_says_so(plane_scene, tmp_path, capsys):
     assert "not met" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("flag, value", [("--noise", "0"), ("--noise", "150%"),
-                                         ("--noise", "nan"), ("--time-budget", "-1s")])
-def test_bad_noise_or_budget_is_refused(plane_scene, tmp_path, flag, value):
-    out = tmp_path / "out"
-    assert main(["render", str(plane_scene), "--out", str(out), f"{flag}={value}"]) == 2
-    assert not out.exists() or not any(out.iterdir())

@@ -185,7 +185,10 @@ def test_tonemap_cli_writes_png_metadata_and_sidecar(candle_render, tmp_path, ca
     with Image.open(out) as png:
         assert json.loads(png.text["lightsim:perception"])["model"] == sidecar["model"]
     assert main(["tonemap", str(candle_render), "--out", str(out), "--model", "scotopic",
-                 "--adaptation", "0.001"]) == 0
+                 "--adaptation", "0.001"]) == 2           # no --force: the first is kept
+    assert "--force" in capsys.readouterr().err
+    assert main(["tonemap", str(candle_render), "--out", str(out), "--model", "scotopic",
+                 "--adaptation", "0.001", "--force"]) == 0
     assert json.loads(out.with_suffix(".json").read_text())["adaptation"]["region"] == "given"
 
 

@@ -3,6 +3,8 @@
 
 import json
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -36,9 +38,10 @@ def test_tiled_route_equals_the_in_memory_route_on_the_diligent_ball(tmp_path, m
 
 
 @DATA_MARK
-def test_an_interrupted_tiled_run_resumes_from_its_finished_bands(tmp_path):
+def test_an_interrupted_tiled_run_resumes_from_its_finished_bands(tmp_path, caplog):
     """Stopped after 5 of 32 bands, a rerun solves only the other 27 and writes the same maps
-    as an uninterrupted run; a rerun with other parameters is refused, --force restarts."""
+    as an uninterrupted run; a rerun with other parameters discards the bands and says so,
+    --force restarts."""
     from capture_pipeline.ps.dataset import diligent_layout
     from capture_pipeline.ps.tiled import parse_memory, run_tiled
 
@@ -48,23 +51,81 @@ def test_an_interrupted_tiled_run_resumes_from_its_finished_bands(tmp_path):
         run_tiled(layout, out, "ls", parse_memory("400MB"), stop_after=5)
     assert len(list((out / ".tiles").glob("band_*.npz"))) == 5
     assert not (out / "normal.exr").exists()
-    assert main(["capture", "ps", str(DATA), "--out", str(tmp_path / "other"), "--method",
-                 "robust", "--memory", "400MB"]) == 0  # an unrelated run, for the mismatch
-    code = main(["capture", "ps", str(DATA), "--out", str(out), "--method", "robust",
-                 "--memory", "400MB"])
-    assert code == 2  # unfinished tiles of another method
     assert main(["capture", "ps", str(DATA), "--out", str(out), "--method", "ls",
                  "--memory", "400MB"]) == 0
     report = json.loads((out / "report.json").read_text())
     assert report["bands_resumed"] == 5
+    assert "resumed: 5 of 32 bands" in caplog.text
     clean = tmp_path / "clean"
     assert main(["capture", "ps", str(DATA), "--out", str(clean), "--method", "ls",
                  "--memory", "400MB"]) == 0
     np.testing.assert_array_equal(read_normals(out / "normal.exr"),
                                   read_normals(clean / "normal.exr"))
+    other = tmp_path / "other"
+    with pytest.raises(KeyboardInterrupt):
+        run_tiled(layout, other, "ls", parse_memory("400MB"), stop_after=5)
+    caplog.clear()
+    assert main(["capture", "ps", str(DATA), "--out", str(other), "--method", "robust",
+                 "--memory", "400MB"]) == 0
+    assert json.loads((other / "report.json").read_text())["bands_resumed"] == 0
+    assert "discarding the finished bands" in caplog.text
     with pytest.raises(KeyboardInterrupt):
         run_tiled(layout, tmp_path / "forced", "robust", parse_memory("400MB"), stop_after=1)
     run_tiled(layout, tmp_path / "forced", "ls", parse_memory("400MB"), force=True)
+    assert json.loads((tmp_path / "forced" / "report.json").read_text())["bands_resumed"] == 0
+
+
+def test_a_resumed_run_whose_manifest_changed_starts_again(tmp_path, caplog):
+    """The issue's stale resume: a tiled run stopped, the rig's LED intensities changed, rerun.
+    The bands of the old intensities are discarded (their digest is the manifest's bytes), and
+    the albedo equals a clean run's with the new intensities (it would be 2x off otherwise)."""
+    from capture_pipeline.ps.manifest import manifest_layout
+    from capture_pipeline.ps.tiled import parse_memory, run_tiled
+    from capture_pipeline.synthetic import render_capture_session
+    from capture_pipeline.maps import read_map
+
+    facts = render_capture_session(tmp_path / "session", size_px=(48, 32), alpha=0.0, seed=2)
+    rig = Path(facts["session"]).with_name("rig.json")
+    budget = parse_memory("260MB")          # 16 rows a band: three bands
+    with pytest.raises(KeyboardInterrupt):
+        run_tiled({**manifest_layout(rig), "layout": manifest_layout(rig)}, tmp_path / "run",
+                  "ls", budget, stop_after=1)
+    manifest = json.loads(rig.read_text())
+    for image in manifest["images"]:
+        for led in image["leds"]:
+            led["intensity"] = [2 * v for v in led["intensity"]]
+    rig.write_text(json.dumps(manifest))
+    layout = manifest_layout(rig)
+    report = run_tiled({**layout, "layout": layout}, tmp_path / "run", "ls", budget)
+    assert report["bands"] > 1 and report["bands_resumed"] == 0
+    assert "discarding the finished bands" in caplog.text
+    run_tiled({**layout, "layout": layout}, tmp_path / "clean", "ls", budget)
+    resumed = read_map(tmp_path / "run", "albedo")[0]
+    clean = read_map(tmp_path / "clean", "albedo")[0]
+    np.testing.assert_allclose(resumed, clean, atol=1e-6)
+
+
+def test_a_damaged_band_is_solved_again(tmp_path, caplog):
+    """A finished band that cannot be read (a disk error, a copy cut short) is solved again
+    with a warning, not trusted; the maps equal an uninterrupted run's."""
+    from capture_pipeline.maps import read_map
+    from capture_pipeline.ps.manifest import manifest_layout
+    from capture_pipeline.ps.tiled import parse_memory, run_tiled
+    from capture_pipeline.synthetic import render_capture_session
+
+    facts = render_capture_session(tmp_path / "session", size_px=(48, 32), alpha=0.0, seed=4)
+    layout = manifest_layout(Path(facts["session"]).with_name("rig.json"))
+    source, budget = {**layout, "layout": layout}, parse_memory("260MB")
+    with pytest.raises(KeyboardInterrupt):
+        run_tiled(source, tmp_path / "run", "ls", budget, stop_after=2)
+    bands = sorted((tmp_path / "run" / ".tiles").glob("band_*.npz"))
+    assert len(bands) == 2
+    bands[1].write_bytes(bands[1].read_bytes()[:100])
+    report = run_tiled(source, tmp_path / "run", "ls", budget)
+    assert report["bands_resumed"] == 1 and "unreadable" in caplog.text
+    run_tiled(source, tmp_path / "clean", "ls", budget)
+    np.testing.assert_array_equal(read_map(tmp_path / "run", "normal")[0],
+                                  read_map(tmp_path / "clean", "normal")[0])
 
 
 def test_tiled_nearby_leds_and_flat_frames_on_a_rendered_capture(tmp_path):

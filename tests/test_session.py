@@ -98,9 +98,14 @@ def test_capture_run_resumes_and_reruns_only_what_changed(capture, tmp_path, cap
     assert "ps: kept" in said and "integration: ran" in said and "asset: ran" in said
     assert json.loads((out / "integration" / "report.json").read_text())["method"] == "dct"
     # an interrupted stage (started, never finished) is run again, not kept
-    (out / "asset" / ".stage.json").unlink()
+    (out / "asset" / ".stage.json").rename(out / "asset" / ".stage-started.json")
     assert main(["capture", "run", str(session), "--out", str(out)]) == 0
     assert "asset: ran" in capsys.readouterr().out
+    # a folder of that name the session did not write is never replaced without --force
+    (out / "preview" / ".stage.json").unlink()
+    assert main(["capture", "run", str(session), "--out", str(out)]) == 2
+    assert "was not written by lightsim capture run" in capsys.readouterr().err
+    assert (out / "preview" / "sheet.png").exists()
 
 
 def test_capture_run_bad_input_names_the_stage_and_file_and_keeps_finished_stages(capture,

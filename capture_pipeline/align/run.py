@@ -156,10 +156,10 @@ def align_files(painting, frame, out_dir, references=(), init=None,
     from capture_pipeline.align.icp import apply_similarity
     from capture_pipeline.align.painting import align_painting
     from lightsim.atomic import write_text_atomic
+    from lightsim.output import OutputSet
 
-    out = Path(out_dir)
-    if (out / "report.json").exists() and not force:
-        raise FileExistsError(f"{out / 'report.json'} exists; pass --force to overwrite")
+    output = OutputSet(out_dir, ["report.json", "painting_aligned.ply", "residuals.png",
+                                 "placed.usda"], force)
     model = read_painting(painting)
     target = read_frame(frame, frame_units)
     start = _start(init)
@@ -212,14 +212,15 @@ def align_files(painting, frame, out_dir, references=(), init=None,
               "relief_start_used": found["relief_used"], "warnings": warnings,
               "method": "relief phase correlation, then point-to-plane ICP (Chen and Medioni "
               "1992), trimmed, Huber-weighted"}
-    out.mkdir(parents=True, exist_ok=True)
-    _write_ply(out / "painting_aligned.ply", aligned, model["faces"])
-    residual = _residuals(aligned, target, tree)
-    _residual_picture(out / "residuals.png", vertices, residual, result.rms_mm)
-    if model["usda"] is not None:
-        _placed_usda(out / "placed.usda", model["usda"], result.matrix, target)
-        report["placed"] = str(out / "placed.usda")
-    write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
+    with output as stage:
+        _write_ply(stage / "painting_aligned.ply", aligned, model["faces"])
+        residual = _residuals(aligned, target, tree)
+        _residual_picture(stage / "residuals.png", vertices, residual, result.rms_mm)
+        if model["usda"] is not None:
+            _placed_usda(stage / "placed.usda", model["usda"], result.matrix, target,
+                         output.folder)
+            report["placed"] = str(output.folder / "placed.usda")
+        write_text_atomic(stage / "report.json", json.dumps(report, indent=2) + "\n")
     return report
 
 
@@ -264,38 +265,41 @@ def _residual_picture(path: Path, vertices: np.ndarray, residual: np.ndarray,
     plt.close(figure)
 
 
-def _placed_usda(path: Path, asset: Path, matrix: np.ndarray, target: dict) -> None:
+def _placed_usda(path: Path, asset: Path, matrix: np.ndarray, target: dict,
+                 final_dir: Path) -> None:
+    """``placed.usda``: the frame mesh and the asset referenced under the transform. Written
+    at ``path`` (a staging folder) to be read from ``final_dir``: the asset's relative
+    reference is made against ``final_dir`` and authored through Sdf after the stage is
+    closed, so that nothing tries to resolve it from the staging folder."""
     from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
     from lightsim.atomic import atomic_path
 
-    # authored in place (the temporary file beside the target) so that the asset's relative
-    # reference resolves while the stage composes
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    stage = Usd.Stage.Open(layer)
+    UsdGeom.SetStageMetersPerUnit(stage, 0.001)
+    root = UsdGeom.Xform.Define(stage, "/Framed")
+    stage.SetDefaultPrim(root.GetPrim())
+    points = Vt.Vec3fArray.FromNumpy(target["points"].astype(np.float32))
+    if len(target["faces"]):
+        frame = UsdGeom.Mesh.Define(stage, "/Framed/Frame")
+        frame.CreatePointsAttr(points)
+        frame.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(
+            np.full(len(target["faces"]), 3, np.int32)))
+        frame.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(
+            target["faces"].ravel().astype(np.int32)))
+        frame.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
+    else:
+        frame = UsdGeom.Points.Define(stage, "/Framed/Frame")
+        frame.CreatePointsAttr(points)
+    frame.CreateExtentAttr([tuple(target["points"].min(axis=0)),
+                            tuple(target["points"].max(axis=0))])
+    painting = UsdGeom.Xform.Define(stage, "/Framed/Painting")
+    # the asset's own metres per unit is the same (mm); USD multiplies row vectors
+    painting.AddTransformOp().Set(Gf.Matrix4d(np.asarray(matrix, np.float64).T.tolist()))
+    del stage
+    reference = os.path.relpath(asset.resolve(), Path(final_dir).resolve())
+    layer.GetPrimAtPath("/Framed/Painting").referenceList.Prepend(
+        Sdf.Reference(reference if reference.startswith(".") else f"./{reference}"))
     with atomic_path(path, suffix=".usda") as tmp:
-        tmp.unlink()
-        layer = Sdf.Layer.CreateNew(str(tmp))
-        stage = Usd.Stage.Open(layer)
-        UsdGeom.SetStageMetersPerUnit(stage, 0.001)
-        root = UsdGeom.Xform.Define(stage, "/Framed")
-        stage.SetDefaultPrim(root.GetPrim())
-        points = Vt.Vec3fArray.FromNumpy(target["points"].astype(np.float32))
-        if len(target["faces"]):
-            frame = UsdGeom.Mesh.Define(stage, "/Framed/Frame")
-            frame.CreatePointsAttr(points)
-            frame.CreateFaceVertexCountsAttr(Vt.IntArray.FromNumpy(
-                np.full(len(target["faces"]), 3, np.int32)))
-            frame.CreateFaceVertexIndicesAttr(Vt.IntArray.FromNumpy(
-                target["faces"].ravel().astype(np.int32)))
-            frame.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
-        else:
-            frame = UsdGeom.Points.Define(stage, "/Framed/Frame")
-            frame.CreatePointsAttr(points)
-        frame.CreateExtentAttr([tuple(target["points"].min(axis=0)),
-                                tuple(target["points"].max(axis=0))])
-        painting = UsdGeom.Xform.Define(stage, "/Framed/Painting")
-        reference = os.path.relpath(asset.resolve(), path.parent.resolve())
-        painting.GetPrim().GetReferences().AddReference(
-            reference if reference.startswith(".") else f"./{reference}")
-        # the asset's own metres per unit is the same (mm); USD multiplies row vectors
-        painting.AddTransformOp().Set(Gf.Matrix4d(np.asarray(matrix, np.float64).T.tolist()))
-        layer.Save()
+        tmp.write_text(layer.ExportToString())

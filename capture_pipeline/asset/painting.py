@@ -42,8 +42,11 @@ from capture_pipeline.imageio import write_png
 
 LOGGER = logging.getLogger(__name__)
 
-__all__ = ["IOR_BY_SUPPORT", "PANEL_COLOUR", "PANEL_ROUGHNESS", "read_maps",
+__all__ = ["ASSET_PRODUCTS", "IOR_BY_SUPPORT", "PANEL_COLOUR", "PANEL_ROUGHNESS", "read_maps",
            "write_painting_asset"]
+
+ASSET_PRODUCTS = ("painting.usda", "painting.glb", "report.json", "thumbnail.png", "textures")
+"""What :func:`write_painting_asset` writes into its folder."""
 
 IOR_BY_SUPPORT = {"wood": 1.55, "canvas": 1.45}
 """Refractive index of varnished oil paint by support (the reference workflow's values)."""
@@ -240,11 +243,13 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
     kept); ``panel_mm`` closes the painting into a solid panel that thick (back and sides in a
     separate ``/Painting/Panel`` mesh with a wood material); ``tiff`` writes the tiled
     pyramidal TIFFs even for maps that fit a GPU texture; ``title`` goes on the root prim as
-    ``lightsim:title``.
+    ``lightsim:title``. The files are written as one set (:class:`lightsim.output.OutputSet`):
+    existing ones are replaced only with ``force``, and a failure leaves none.
     """
     from capture_pipeline.asset.tangent_space import bake_tangent_space, vertex_normals
     from capture_pipeline.mesh import decimate_Garland1997, grid_mesh, solid_panel
     from lightsim.atomic import write_text_atomic
+    from lightsim.output import OutputSet
 
     if support not in IOR_BY_SUPPORT:
         raise AssetInputError(f"--support {support!r}: choose one of {sorted(IOR_BY_SUPPORT)}")
@@ -258,9 +263,7 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
     for name, value in (("--step", step), ("--panel-mm", panel_mm), ("--decimate", decimate)):
         if value is not None and not (np.isfinite(value) and value > 0):
             raise AssetInputError(f"{name} {value:g}: must be positive")
-    out = Path(out_dir)
-    if (out / "painting.usda").exists() and not force:
-        raise FileExistsError(f"{out / 'painting.usda'} exists; pass --force to overwrite")
+    output = OutputSet(out_dir, ASSET_PRODUCTS, force)
     maps = read_maps(maps_dir)
     folders = maps_dir if isinstance(maps_dir, (list, tuple)) else [maps_dir]
     maps_dir = " + ".join(str(f) for f in folders)       # for the messages
@@ -308,38 +311,41 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
         "roughness": np.round(np.sqrt(np.clip(maps["roughness"], 0, 1)) * 65535
                               ).astype(np.uint16),
     }
-    folder = out / "textures"
-    folder.mkdir(parents=True, exist_ok=True)
-    pyramids, tiffs, textures = {}, [], {}
-    for name, pixels in full.items():
-        if tiff or max(pixels.shape[:2]) > pyramid.MAX_TEXTURE_SIZE:
-            pyramid.write_pyramidal_tiff(folder / f"{name}.tif", pixels)
-            tiffs.append(f"{name}.tif")
-        textures[name] = pyramid.fit_texture(pixels)
-        pyramids[f"{name}.png"] = pyramid.write_mip_pngs(folder / f"{name}.png", textures[name])
-    rough8 = (textures["roughness"] // 257).astype(np.uint8)
-    textures["metal_rough"] = np.stack([np.zeros_like(rough8), rough8, np.zeros_like(rough8)],
-                                       axis=2)
-    import cv2
+    with output as out:
+        folder = out / "textures"
+        folder.mkdir(parents=True, exist_ok=True)
+        pyramids, tiffs, textures = {}, [], {}
+        for name, pixels in full.items():
+            if tiff or max(pixels.shape[:2]) > pyramid.MAX_TEXTURE_SIZE:
+                pyramid.write_pyramidal_tiff(folder / f"{name}.tif", pixels)
+                tiffs.append(f"{name}.tif")
+            textures[name] = pyramid.fit_texture(pixels)
+            pyramids[f"{name}.png"] = pyramid.write_mip_pngs(folder / f"{name}.png",
+                                                             textures[name])
+        rough8 = (textures["roughness"] // 257).astype(np.uint8)
+        textures["metal_rough"] = np.stack([np.zeros_like(rough8), rough8, np.zeros_like(rough8)],
+                                           axis=2)
+        import cv2
 
-    scale = 256 / max(h, w)
-    thumbnail = cv2.resize(textures["albedo"], (max(1, int(w * scale)), max(1, int(h * scale))),
-                           interpolation=cv2.INTER_AREA)
-    write_png(out / "thumbnail.png", thumbnail)
-    _usd(out, mesh, normals, (width_mm, height_mm), support, ior, "./thumbnail.png", panel,
-         title)
-    _glb(out, mesh, normals, textures, ior, panel)
-    report = {"maps": [str(f) for f in folders], "support": support, "ior": ior,
-              "size_mm": [width_mm, height_mm], "pixel_pitch_mm": pitch,
-              "vertices": int(len(mesh.vertices)), "triangles": int(len(mesh.faces)),
-              "grid_triangles": grid_triangles, "decimate": decimate, "panel_mm": panel_mm,
-              "panel_triangles": 0 if panel is None else int(len(panel.faces)),
-              "non_finite_normals": maps["non_finite_normals"], "pyramids": pyramids,
-              "texture_size": list(textures["albedo"].shape[1::-1]), "pyramidal_tiffs": tiffs,
-              "relief_mm": float(np.ptp(mesh.vertices[:, 2])), **relief,
-              "albedo_above_1": above_1,
-              "depth": depth_source, "assumed_units": maps["assumed"],
-              "normal_map": "tangent space, baked against the exported mesh's vertex normals",
-              "roughness_map": "perceptual roughness = sqrt(GGX alpha of the roughness map)"}
-    write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
+        scale = 256 / max(h, w)
+        thumbnail = cv2.resize(textures["albedo"],
+                               (max(1, int(w * scale)), max(1, int(h * scale))),
+                               interpolation=cv2.INTER_AREA)
+        write_png(out / "thumbnail.png", thumbnail)
+        _usd(out, mesh, normals, (width_mm, height_mm), support, ior, "./thumbnail.png", panel,
+             title)
+        _glb(out, mesh, normals, textures, ior, panel)
+        report = {"maps": [str(f) for f in folders], "support": support, "ior": ior,
+                  "size_mm": [width_mm, height_mm], "pixel_pitch_mm": pitch,
+                  "vertices": int(len(mesh.vertices)), "triangles": int(len(mesh.faces)),
+                  "grid_triangles": grid_triangles, "decimate": decimate, "panel_mm": panel_mm,
+                  "panel_triangles": 0 if panel is None else int(len(panel.faces)),
+                  "non_finite_normals": maps["non_finite_normals"], "pyramids": pyramids,
+                  "texture_size": list(textures["albedo"].shape[1::-1]), "pyramidal_tiffs": tiffs,
+                  "relief_mm": float(np.ptp(mesh.vertices[:, 2])), **relief,
+                  "albedo_above_1": above_1,
+                  "depth": depth_source, "assumed_units": maps["assumed"],
+                  "normal_map": "tangent space, baked against the exported mesh's vertex normals",
+                  "roughness_map": "perceptual roughness = sqrt(GGX alpha of the roughness map)"}
+        write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report

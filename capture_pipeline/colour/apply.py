@@ -38,6 +38,7 @@ def to_space(xyz: np.ndarray, space: str) -> tuple[np.ndarray, tuple]:
 
 def _write(path: Path, rgb: np.ndarray, chromaticities: tuple, fmt: str, metadata: dict):
     from lightsim.atomic import atomic_path
+    from lightsim.exr import write_exr_file
 
     if fmt == "exr":
         import OpenEXR
@@ -46,8 +47,9 @@ def _write(path: Path, rgb: np.ndarray, chromaticities: tuple, fmt: str, metadat
                   "chromaticities": chromaticities,
                   "lightsim:colour": json.dumps(metadata)}
         with atomic_path(path) as tmp:
-            OpenEXR.File(header, {c: np.ascontiguousarray(rgb[..., k].astype(np.float32))
-                                  for k, c in enumerate("RGB")}).write(str(tmp))
+            write_exr_file(OpenEXR.File(header, {
+                c: np.ascontiguousarray(rgb[..., k].astype(np.float32))
+                for k, c in enumerate("RGB")}), tmp)
     else:
         import cv2
 
@@ -79,26 +81,31 @@ def _check_camera(name, profile: dict, image: np.ndarray, resolution: str) -> st
 
 def apply_to_images(profile_path, images, out_dir, space: str = "prophoto",
                     fmt: str = "exr", progress: bool = False, resolution: str = "full",
-                    dark=None, flat=None, transfer=None) -> dict:
+                    dark=None, flat=None, transfer=None, force: bool = False) -> dict:
     """Apply a profile to every image; returns ``{"written": [...], "failed": {name: why},
-    "warnings": [...]}``."""
+    "warnings": [...]}``. The images that succeed are written as one set
+    (:class:`lightsim.output.OutputSet`); existing ones are replaced only with ``force``."""
     from rich.progress import Progress
 
     from capture_pipeline.colour.calibrate import read_frames
-    from capture_pipeline.colour.characterisation import apply_profile
+    from capture_pipeline.colour.characterisation import apply_profile, read_profile
     from capture_pipeline.colour.images import dark_flat, read_linear
     from capture_pipeline.colour.raw import RawError
+    from lightsim.output import OutputSet
 
     if space not in SPACES:
         raise ValueError(f"--space {space!r}: choose one of {sorted(SPACES)}")
     if fmt not in FORMATS:
         raise ValueError(f"--format {fmt!r}: choose one of {FORMATS}")
-    profile = json.loads(Path(profile_path).read_text())
+    profile = read_profile(profile_path)
     dark_frame, flat_frame = read_frames(dark, flat, resolution, transfer)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    names = [f"{Path(name).stem}.{fmt}" for name in images]
+    if len(set(names)) != len(names):
+        raise ValueError("two images share a file name stem; their outputs would collide")
+    output = OutputSet(out_dir, names, force)
+    out = output.folder
     written, failed, warnings = [], {}, []
-    with Progress(disable=not progress, transient=True) as bar:
+    with output as stage, Progress(disable=not progress, transient=True) as bar:
         task = bar.add_task("applying", total=len(images))
         for name in images:
             try:
@@ -108,7 +115,7 @@ def apply_to_images(profile_path, images, out_dir, space: str = "prophoto",
                 xyz = apply_profile(camera_rgb, profile)
                 rgb, chromaticities = to_space(xyz, space)
                 target = out / f"{Path(name).stem}.{fmt}"
-                _write(target, rgb, chromaticities, fmt, {
+                _write(stage / target.name, rgb, chromaticities, fmt, {
                     "profile": str(profile_path), "model": profile["model"],
                     "space": SPACES[space], "linear": True, "source": str(name),
                     "input": info})

@@ -83,8 +83,11 @@ def read_frames(dark, flat, resolution: str = "half", transfer=None) -> list:
 
 
 def calibrate_chart(image_path, profile_path, report_dir, corners=None, reference=None,
-                    dark=None, flat=None, transfer=None) -> dict:
+                    dark=None, flat=None, transfer=None, force: bool = False) -> dict:
     """Fit and write the profile; returns the report (also ``report_dir/report.json``).
+
+    The profile and the report are output sets (:class:`lightsim.output.OutputSet`): existing
+    ones are replaced only with ``force``, and nothing is written when the fit fails.
 
     ``corners`` (4, 2) in the half-resolution image's pixels, or None to detect the chart;
     ``reference`` a CGATS/CSV path or a (24, 3) XYZ array (default: BabelColor Average spectra
@@ -97,7 +100,10 @@ def calibrate_chart(image_path, profile_path, report_dir, corners=None, referenc
     from capture_pipeline.colour.reference import read_reference
     from capture_pipeline.colour.simulation import reference_xyz
     from lightsim.atomic import write_text_atomic
+    from lightsim.output import OutputSet
 
+    profile_output = OutputSet.for_files([profile_path], force)
+    report_output = OutputSet(report_dir, ["report.json", "report.png"], force, "--report")
     image, saturated, info = read_linear(image_path, "half", transfer)
     dark_frame, flat_frame = read_frames(dark, flat, "half", transfer)
     image = dark_flat(image, dark_frame, flat_frame, (image_path, dark, flat))
@@ -123,9 +129,9 @@ def calibrate_chart(image_path, profile_path, report_dir, corners=None, referenc
                    "corners": np.asarray(corners).tolist(),
                    "corners_from": "detected (OpenCV mcc)" if detected else "--chart-corners",
                    "reference": reference_name, "verdicts": _verdicts(report["patches"])})
-    write_text_atomic(profile_path, json.dumps(profile, indent=2) + "\n")
-    report_dir = Path(report_dir)
-    report_dir.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(report_dir / "report.json", json.dumps(report, indent=2) + "\n")
-    _report_png(report_dir / "report.png", report)
+    with profile_output as stage:
+        write_text_atomic(stage / Path(profile_path).name, json.dumps(profile, indent=2) + "\n")
+        with report_output as report_stage:
+            write_text_atomic(report_stage / "report.json", json.dumps(report, indent=2) + "\n")
+            _report_png(report_stage / "report.png", report)
     return report

@@ -30,10 +30,13 @@ formula: CIEDE2000. Color Research & Application, 26(5), 340-350. doi:10.1002/co
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 __all__ = ["NEUTRAL_ROW", "D4_INDEX", "REFERENCE_WHITE_XY", "CORRECTION_MODELS",
-           "LINEARISATIONS", "fit_linearisation", "fit_profile", "apply_profile", "delta_e2000"]
+           "LINEARISATIONS", "fit_linearisation", "fit_profile", "apply_profile", "delta_e2000",
+           "read_profile"]
 
 NEUTRAL_ROW = slice(18, 24)
 """Indices of the neutral patches (white 9.5 ... black 2) in ColorChecker order."""
@@ -170,6 +173,46 @@ def fit_profile(chart_rgb: np.ndarray, reference_xyz: np.ndarray) -> tuple[dict,
                   for lin, entry in candidates.items()},
               "patches": patches}
     return profile, report
+
+
+def read_profile(path) -> dict:
+    """A profile written by :func:`fit_profile` (``colour calibrate``), checked key by key.
+
+    Raises
+    ------
+    ValueError
+        An unreadable file, or a key missing or of the wrong shape (named, with the file).
+    """
+    import json
+
+    path = Path(path)
+    try:
+        profile = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"{path}: not a readable profile ({error}); make one with lightsim "
+                         "capture colour calibrate") from None
+    if not isinstance(profile, dict):
+        raise ValueError(f"{path}: a profile is a JSON object; make one with lightsim capture "
+                         "colour calibrate")
+    if profile.get("model") not in CORRECTION_MODELS:
+        raise ValueError(f"{path}: 'model' is {profile.get('model')!r}, not one of "
+                         f"{sorted(CORRECTION_MODELS)}")
+    shapes = {"linearisation": None, "white_balance_gains": (3,), "training_rgb": (None, 3),
+              "training_xyz": (None, 3)}
+    for key, shape in shapes.items():
+        try:
+            value = np.asarray(profile[key], dtype=np.float64)
+        except (KeyError, TypeError, ValueError):
+            raise ValueError(f"{path}: the profile has no numeric {key!r}; make it again with "
+                             "lightsim capture colour calibrate") from None
+        good = np.isfinite(value).all() and (shape is None or (
+            value.ndim == len(shape) and all(n is None or n == m
+                                             for n, m in zip(shape, value.shape))))
+        if not good:
+            raise ValueError(f"{path}: {key!r} has shape {value.shape} or non-finite values")
+    if len(profile["training_rgb"]) != len(profile["training_xyz"]):
+        raise ValueError(f"{path}: training_rgb and training_xyz differ in length")
+    return profile
 
 
 def apply_profile(rgb: np.ndarray, profile: dict) -> np.ndarray:

@@ -23,7 +23,17 @@ def parse_corners(text: str) -> np.ndarray:
         raise ValueError(f"--chart-corners {text!r} must be 8 comma-separated numbers") from None
     if len(values) != 8:
         raise ValueError(f"--chart-corners needs 8 numbers (4 corners), got {len(values)}")
-    return np.array(values).reshape(4, 2)
+    corners = np.array(values).reshape(4, 2)
+    if not np.isfinite(corners).all():
+        raise ValueError(f"--chart-corners {text!r}: every coordinate must be finite")
+    edges = np.roll(corners, -1, axis=0) - corners
+    turns = edges[:, 0] * np.roll(edges, -1, axis=0)[:, 1] - edges[:, 1] * np.roll(
+        edges, -1, axis=0)[:, 0]
+    if not (np.all(turns > 0) or np.all(turns < 0)):
+        raise ValueError(f"--chart-corners {text!r}: the four corners must go round the chart "
+                         "(top-left, top-right, bottom-right, bottom-left) and enclose it; "
+                         "these cross or fold")
+    return corners
 
 
 def _point(corners, u, v):

@@ -84,11 +84,9 @@ def _transfer_of(path: Path) -> tuple[str | None, str]:
 
 
 def _read_encoded(path: Path, transfer: str | None):
-    import cv2
+    from capture_pipeline.imageio import imread
 
-    pixels = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if pixels is None:
-        raise ValueError(f"{path}: not a readable TIFF or PNG")
+    pixels = imread(path, what="TIFF or PNG")
     if pixels.dtype not in (np.uint8, np.uint16):
         raise ValueError(f"{path}: {pixels.dtype} samples; give 8- or 16-bit RGB")
     if pixels.ndim != 3 or pixels.shape[2] < 3:

@@ -26,12 +26,18 @@ def read_normals(path) -> np.ndarray:
 
 
 def read_intrinsics(path, shape) -> np.ndarray:
+    import warnings
+
     try:
-        K = np.loadtxt(str(path), dtype=np.float64)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")         # an empty file: refused below
+            K = np.loadtxt(str(path), dtype=np.float64)
     except (OSError, ValueError) as error:
         raise InputError(f"{path}: not a 3x3 matrix of numbers ({error})") from None
-    if K.shape != (3, 3) or K[2, 2] == 0 or K[0, 0] <= 0 or K[1, 1] <= 0:
-        raise InputError(f"{path}: K must be a 3x3 intrinsic matrix with positive focals")
+    if K.shape != (3, 3) or not np.isfinite(K).all() or K[2, 2] == 0 or K[0, 0] <= 0 \
+            or K[1, 1] <= 0:
+        raise InputError(f"{path}: K must be a 3x3 intrinsic matrix of finite numbers with "
+                         "positive focals")
     h, w = shape
     if not (0 <= K[0, 2] <= w and 0 <= K[1, 2] <= h):
         raise InputError(f"{path}: principal point ({K[0, 2]}, {K[1, 2]}) lies outside the "
@@ -112,15 +118,14 @@ def integrate_files(normals_path, out_dir, mask_path=None, K_path=None, method="
     pixels otherwise, and relative (median 1) for a perspective integration (``K_path``)
     without a metric prior. ``prior`` (a depth file, or ``"plane"``) replaces the wavelengths
     above ``crossover_px`` pixels (see ``prior_fusion``); with K, the prior also sets the
-    metric scale.
+    metric scale. Both files are written as one set (:class:`lightsim.output.OutputSet`).
     """
     from capture_pipeline.integration import integrate_normals
     from capture_pipeline.maps import read_map, write_map
     from lightsim.atomic import write_text_atomic
+    from lightsim.output import OutputSet
 
-    out = Path(out_dir)
-    if (out / "depth.exr").exists() and not force:
-        raise FileExistsError(f"{out / 'depth.exr'} exists; pass --force to overwrite")
+    output = OutputSet(out_dir, ["depth.exr", "report.json"], force)
     if pixel_size is not None and not (np.isfinite(pixel_size) and pixel_size > 0):
         raise InputError(f"--pixel-size {pixel_size}: must be a positive pitch in mm")
     normals, meta = read_map(normals_path, "normal")
@@ -144,14 +149,13 @@ def integrate_files(normals_path, out_dir, mask_path=None, K_path=None, method="
     if prior is not None:
         depth, fusion, units = _fuse(depth, mask, prior, crossover_px, K, units)
     seconds = time.perf_counter() - t0
-    out.mkdir(parents=True, exist_ok=True)
-    write_map(out, "depth", depth, units=units, pitch_mm=pitch,
-              method=method)
     report = {"normals": str(normals_path), "mask": str(mask_path) if mask_path else None,
               "K": K.tolist() if K is not None else None, "method": method,
               "projection": "perspective" if K is not None else "orthographic",
               "depth_units": units, "pixel_pitch_mm": pitch,
               "pixels": int(mask.sum()), "non_finite_normals_masked": non_finite,
               "seconds": round(seconds, 3), **fusion}
-    write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
+    with output as stage:
+        write_map(stage, "depth", depth, units=units, pitch_mm=pitch, method=method)
+        write_text_atomic(stage / "report.json", json.dumps(report, indent=2) + "\n")
     return report

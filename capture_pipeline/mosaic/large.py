@@ -95,7 +95,8 @@ def _feather(width: int, height: int):
 
 
 def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
-                  registration_px: int = REGISTRATION_PX, progress=None) -> dict:
+                  registration_px: int = REGISTRATION_PX, progress=None, cache_dir=None,
+                  final_dir=None) -> dict:
     """Register and compose tiles' maps folders into ``out_dir`` without holding the mosaic.
 
     Parameters
@@ -106,6 +107,11 @@ def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
         The stand's nominal offsets, full-size pixels.
     progress : callable, optional
         ``progress(step, total, what)``.
+    cache_dir : path, optional
+        Where the converted tiles are kept for a rerun (default ``out_dir/.tiles``).
+    final_dir : path, optional
+        Where ``out_dir``'s files will be once committed (a staging folder's target), for
+        the paths the report gives.
 
     Returns
     -------
@@ -120,7 +126,7 @@ def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
     from lightsim.atomic import atomic_path, write_text_atomic
 
     out = Path(out_dir)
-    cache = out / ".tiles"
+    cache = Path(cache_dir) if cache_dir is not None else out / ".tiles"
     cache.mkdir(parents=True, exist_ok=True)
     total = 2 * len(folders) + 4
     pitch, tiles = None, []
@@ -220,7 +226,7 @@ def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
               "exposure_gains": reduced["gains"].tolist(), "seams": reduced["seams"],
               "seams_at_scale": coarse, "maps": written, "transforms": transforms.tolist(),
               "blend": "feathered (distance to the border), out of core",
-              "viewer": str(out / "deepzoom" / VIEWER)}
+              "viewer": str(Path(final_dir or out) / "deepzoom" / VIEWER)}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     if progress:
         progress(total, total, "done")

@@ -25,7 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["mosaic_files", "read_tiles_file"]
+__all__ = ["MOSAIC_PRODUCTS", "mosaic_files", "read_tiles_file"]
+
+MOSAIC_PRODUCTS = ("report.json", "albedo.exr", "albedo.tif", "normal.exr", "normal.tif",
+                   "mask.png", "depth.exr", "seams.png", "deepzoom")
+"""The files of a mosaic folder that ``force`` must allow replacing (a mosaic writes more:
+every file it writes replaces its namesake when the set is committed)."""
 
 
 def read_tiles_file(path) -> dict:
@@ -80,18 +85,14 @@ def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True,
     mosaic the in-memory composition would need more than ``memory`` for (or a tiles file
     with ``out_of_core: true``) is composed out of core (:mod:`.large`: TIFF maps, feathered,
     no depth); ``out_of_core=False`` refuses such a mosaic instead."""
-    from capture_pipeline.asset.pyramid import write_pyramidal_tiff
-    from capture_pipeline.maps import find_map, read_map, write_map
-    from capture_pipeline.mosaic.deepzoom import encode_layers, write_deep_zoom
+    from capture_pipeline.maps import find_map, read_map
+    from capture_pipeline.mosaic.compose import compose_maps, place_on_canvas
     from capture_pipeline.mosaic.large import compose_large, estimate_bytes
-    from capture_pipeline.ps.tiled import parse_memory
-    from capture_pipeline.mosaic.compose import compose_maps, mosaic_depth, place_on_canvas
     from capture_pipeline.mosaic.registration import register_tiles
-    from lightsim.atomic import write_text_atomic
+    from capture_pipeline.ps.tiled import parse_memory
+    from lightsim.output import OutputSet
 
-    out = Path(out_dir)
-    if (out / "report.json").exists() and not force:
-        raise FileExistsError(f"{out / 'report.json'} exists; pass --force to overwrite")
+    output = OutputSet(out_dir, MOSAIC_PRODUCTS, force)
     spec = read_tiles_file(tiles_path)
     first = find_map(spec["tiles"][0]["maps"], "albedo")
     if first is None:
@@ -108,10 +109,11 @@ def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True,
         if spec["blend"] != "feather":
             raise ValueError(f"{spec['path']}: blend {spec['blend']!r} is not available out of "
                              "core (a mosaic this large is feathered)")
-        out.mkdir(parents=True, exist_ok=True)
-        return compose_large([t["maps"] for t in spec["tiles"]],
-                             [t["offset_px"] for t in spec["tiles"]], out, spec["model"],
-                             progress=progress)
+        with output as stage:
+            return compose_large([t["maps"] for t in spec["tiles"]],
+                                 [t["offset_px"] for t in spec["tiles"]], stage, spec["model"],
+                                 progress=progress, cache_dir=output.folder / ".tiles",
+                                 final_dir=output.folder)
     maps, pitch = [], None
     for tile in spec["tiles"]:
         albedo, meta = read_map(tile["maps"], "albedo", pitch_mm=pitch)
@@ -127,7 +129,21 @@ def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True,
     h, w = maps[0]["albedo"].shape[:2]
     transforms, size = place_on_canvas(registration["transforms"], (h, w))
     mosaic = compose_maps(maps, transforms, size, blend=spec["blend"])
-    out.mkdir(parents=True, exist_ok=True)
+    with output as stage:
+        return _write_mosaic(stage, output.folder, spec, mosaic, registration, transforms,
+                             size, (h, w), pitch, depth)
+
+
+def _write_mosaic(out: Path, final: Path, spec, mosaic, registration, transforms, size,
+                  tile_size, pitch, depth: bool) -> dict:
+    """The in-memory mosaic's maps, pictures, viewer and report, into ``out`` (a staging
+    folder whose files will be in ``final``)."""
+    from capture_pipeline.asset.pyramid import write_pyramidal_tiff
+    from capture_pipeline.maps import write_map
+    from capture_pipeline.mosaic.compose import mosaic_depth
+    from capture_pipeline.mosaic.deepzoom import VIEWER, encode_layers, write_deep_zoom
+    from lightsim.atomic import write_text_atomic
+
     write_map(out, "albedo", mosaic["albedo"], pitch_mm=pitch)
     write_map(out, "mask", mosaic["mask"], pitch_mm=pitch)
     written = ["albedo", "mask"]
@@ -142,12 +158,12 @@ def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True,
         if name in mosaic:
             write_map(out, name, mosaic[name], pitch_mm=pitch)
             written.append(name)
-    _seam_picture(out / "seams.png", mosaic, transforms, (h, w))
+    _seam_picture(out / "seams.png", mosaic, transforms, tile_size)
     layers = encode_layers(mosaic)
     for name in ("albedo", "normal"):              # gigapixel maps for image servers
         if name in layers:
             write_pyramidal_tiff(out / f"{name}.tif", layers[name])
-    viewer = write_deep_zoom(out, mosaic, pitch, title=f"Mosaic of {len(maps)} tiles")
+    write_deep_zoom(out, mosaic, pitch, title=f"Mosaic of {len(spec['tiles'])} tiles")
     report = {"tiles": [str(t["maps"]) for t in spec["tiles"]], "size_px": [size[1], size[0]],
               "pixel_pitch_mm": pitch, "model": spec["model"],
               "registration_rms_px": registration["rms_px"], "pairs": registration["pairs"],
@@ -156,7 +172,7 @@ def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True,
               "transforms": transforms.tolist(), "blend": {
                   "feather": "feathered (distance to the border)",
                   "poisson": "albedo gradient-domain (multi-spline Poisson), normals feathered"}[
-                  spec["blend"]], "viewer": str(viewer)}
+                  spec["blend"]], "viewer": str(final / "deepzoom" / VIEWER)}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report
 

@@ -89,13 +89,11 @@ def read_sphere_images(paths) -> list:
     ValueError
         A file that is not a readable image (named).
     """
-    import cv2
+    from capture_pipeline.imageio import imread
 
     images = []
     for name in paths:
-        image = cv2.imread(str(name), cv2.IMREAD_UNCHANGED)
-        if image is None:
-            raise ValueError(f"{name}: not a readable image")
+        image = imread(name)
         images.append(image[..., ::-1].astype(np.float64) if image.ndim == 3 else
                       image.astype(np.float64))
     return images

@@ -59,13 +59,11 @@ def read_flat_frames(folder, dataset: dict) -> np.ndarray:
 
 def read_images(folder: Path, names) -> np.ndarray:
     """(k, H, W, 3) linear RGB in [0, 1] from 8- or 16-bit images (BGR on disk)."""
-    import cv2
+    from capture_pipeline.imageio import imread
 
     images = []
     for name in names:
-        image = cv2.imread(str(folder / name), cv2.IMREAD_UNCHANGED)
-        if image is None:
-            raise ValueError(f"{folder / name}: not a readable image")
+        image = imread(folder / name)
         if image.ndim == 2:
             image = np.repeat(image[..., None], 3, axis=2)
         if images and image.shape != images[0].shape:

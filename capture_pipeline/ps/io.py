@@ -103,8 +103,6 @@ def run_photometric_stereo(dataset, out_dir, method: str = "ls", force: bool = F
         raise ValueError(f"unknown photometric-stereo method {method!r}: choose one of "
                          f"{sorted(SOLVERS)}")
     out = Path(out_dir)
-    if (out / "report.json").exists() and not force:
-        raise FileExistsError(f"{out / 'report.json'} exists; pass --force to overwrite")
     is_manifest = Path(dataset).suffix.lower() in MANIFEST_SUFFIXES
     if method == "near" and not is_manifest:
         raise ValueError(f"{dataset}: --method near needs a rig manifest (.json/.yaml) with LED "

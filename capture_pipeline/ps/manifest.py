@@ -50,23 +50,41 @@ def manifest_layout(path) -> dict:
             raise ValueError(f"{path}: the manifest has no {key!r} (see capture_pipeline.ps."
                              "manifest for the layout)")
     entries = manifest["images"]
+    if not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
+        raise ValueError(f"{path}: 'images' must be a list of {{file, leds}} entries")
+    plane_z = _finite(path, "plane_z_mm", manifest["plane_z_mm"], 1)[0]
+    _check_camera(path, manifest["camera"])
     names = [entry.get("file") for entry in entries]
     positions, owner, axes, mu, rgb = [], [], [], [], []
     for index, entry in enumerate(entries):
         leds = entry.get("leds") or []
-        if not names[index] or not leds:
-            raise ValueError(f"{path}: images[{index}] needs a 'file' and at least one LED")
-        for led in leds:
-            positions.append(led["position_mm"])
+        if not isinstance(names[index], str) or not names[index] or not isinstance(leds, list) \
+                or not leds:
+            raise ValueError(f"{path}: images[{index}] needs a 'file' and a list of LEDs")
+        for j, led in enumerate(leds):
+            where = f"images[{index}].leds[{j}]"
+            if not isinstance(led, dict) or "position_mm" not in led:
+                raise ValueError(f"{path}: {where} needs 'position_mm' [x, y, z] (mm, camera "
+                                 "frame)")
+            position = _finite(path, f"{where}.position_mm", led["position_mm"], 3)
+            if position[2] <= plane_z:
+                raise ValueError(f"{path}: {where} is at z = {position[2]:g} mm, behind the "
+                                 f"painting plane z = {plane_z:g} mm; z points towards the "
+                                 "camera")
+            intensity = _finite(path, f"{where}.intensity", led.get("intensity", [1, 1, 1]), 3)
+            if intensity.min() < 0 or intensity.max() <= 0:
+                raise ValueError(f"{path}: {where}.intensity {intensity.tolist()} must be "
+                                 "non-negative and not all zero")
+            positions.append(position)
             owner.append(index)
-            axes.append(led.get("direction", [0.0, 0.0, -1.0]))
-            mu.append(led.get("mu", 0.0) if "direction" in led else 0.0)
-            rgb.append(led.get("intensity", [1.0, 1.0, 1.0]))
+            axes.append(_finite(path, f"{where}.direction", led.get("direction", [0, 0, -1]), 3))
+            mu.append(_finite(path, f"{where}.mu", led.get("mu", 0.0), 1)[0]
+                      if "direction" in led else 0.0)
+            rgb.append(intensity)
     k = len(names)
     if k < 3:
         raise ValueError(f"{path}: {k} images; photometric stereo needs at least three lights")
     positions, owner, rgb = np.array(positions, float), np.array(owner), np.array(rgb, float)
-    plane_z = float(manifest["plane_z_mm"])
     totals = np.zeros((k, 3))
     np.add.at(totals, owner, rgb)
     centroids = np.zeros((k, 3))
@@ -79,6 +97,27 @@ def manifest_layout(path) -> dict:
             "lights": lights / np.linalg.norm(lights, axis=1, keepdims=True),
             "mask_path": path.parent / manifest["mask"] if "mask" in manifest else None,
             "path": path}
+
+
+def _finite(path, where: str, value, n: int) -> np.ndarray:
+    """``value`` as n finite floats, or a ValueError naming the manifest key."""
+    try:
+        array = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        array = np.array([])
+    if array.shape != (n,) or not np.isfinite(array).all():
+        want = "a finite number" if n == 1 else f"{n} finite numbers"
+        raise ValueError(f"{path}: {where} must be {want}, got {value!r}")
+    return array
+
+
+def _check_camera(path, camera) -> None:
+    if not isinstance(camera, dict):
+        raise ValueError(f"{path}: 'camera' must be a mapping with pixel_size_mm, or focal_mm "
+                         "and pixel_pitch_mm")
+    for key in ("pixel_size_mm", "focal_mm", "pixel_pitch_mm"):
+        if key in camera and not _finite(path, f"camera.{key}", camera[key], 1)[0] > 0:
+            raise ValueError(f"{path}: camera.{key} must be positive, got {camera[key]!r}")
 
 
 def nearby_geometry(layout: dict, h: int, w: int, rows: slice = slice(None)) -> dict:

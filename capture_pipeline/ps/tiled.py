@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import resource
 import shutil
@@ -51,6 +52,12 @@ import numpy as np
 
 __all__ = ["BAND_ALIGN", "BYTES_PER_SAMPLE", "parse_memory", "band_rows",
            "run_tiled", "LOBE_SAMPLES", "sample_stride"]
+
+LOGGER = logging.getLogger(__name__)
+
+PS_PRODUCTS = ("report.json", "albedo.exr", "albedo.png", "normal.exr", "normal.png",
+               "mask.png", "residual.exr", "roughness.exr", "specular.exr", "materials.png")
+"""The files of a photometric-stereo folder (``--force`` replaces them, and only them)."""
 
 BYTES_PER_SAMPLE = 8 * 8
 """Working bytes per image, channel and pixel of a band: eight float64 copies. Measured on the
@@ -107,9 +114,9 @@ def band_rows(budget: int, k: int, width: int, height: int, flats: bool = False,
     per_row = BYTES_PER_SAMPLE * k * 3 * width * (2 if flats else 1)
     rows = (budget - fixed) // per_row // BAND_ALIGN * BAND_ALIGN
     if rows < 1:
-        raise ValueError(f"--memory {budget / 2**30:.2f} GiB is too small for {k} frames of "
-                         f"{width}x{height}: give at least "
-                         f"{(fixed + BAND_ALIGN * per_row) / 2**30:.2f} GiB")
+        need = -(-(fixed + BAND_ALIGN * per_row) // 2**20)     # MiB, rounded up
+        raise ValueError(f"--memory {budget / 2**20:.0f}MB is too small for {k} frames of "
+                         f"{width}x{height}: give at least {need}MB")
     return int(min(rows, height))
 
 
@@ -128,12 +135,15 @@ class _Frames:
     def __init__(self, folder: Path, names):
         import pyvips
 
+        from capture_pipeline.imageio import check_complete
+
         self.paths = [Path(folder) / name for name in names]
         self.images = []
         for path in self.paths:
             # TIFF strips and tiles are read where asked; other formats (PNG) decode top to
             # bottom, so bands are whole multiples of libvips' 16-line strips (BAND_ALIGN).
             access = "random" if path.suffix.lower() in (".tif", ".tiff") else "sequential"
+            check_complete(path)
             try:
                 image = pyvips.Image.new_from_file(str(path), access=access)
             except pyvips.Error as error:
@@ -383,8 +393,10 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
     from capture_pipeline.ps.flatfield import check_flat_frames
     from capture_pipeline.ps.io import layout_pitch_mm, write_ps_maps
     from lightsim.atomic import write_text_atomic
+    from lightsim.output import OutputSet
 
-    out = Path(out_dir)
+    output = OutputSet(out_dir, PS_PRODUCTS, force)
+    out = output.folder
     frames = _Frames(source["folder"], source["names"])
     w, h = frames.size
     k = len(source["names"])
@@ -403,112 +415,154 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
                   "rows": rows, "size": [w, h], "sample_stride": source["stride"]}
     if method == "near":           # the second pass removes the lobe these parameters fit
         parameters.update(ior=ior, materials=materials)
+    parameters["inputs"] = _input_digest(source, frames.paths, flat, flat_names)
     key = hashlib.sha256(json.dumps(parameters, sort_keys=True).encode()).hexdigest()[:16]
     tiles = out / ".tiles"
-    if force and tiles.exists():
-        shutil.rmtree(tiles)
-    tiles.mkdir(parents=True, exist_ok=True)
-    recorded = tiles / "parameters.json"
-    if recorded.exists() and json.loads(recorded.read_text()).get("key") != key:
-        raise ValueError(f"{tiles}: unfinished tiles of a different run (method, flat frames, "
-                         "band height or inputs); pass --force to start again")
-    write_text_atomic(recorded, json.dumps({"key": key, **parameters}, indent=2) + "\n")
-    mask = read_mask(source.get("mask_path"), (h, w))
-    flat_frames = None if flat is None else _Frames(flat, flat_names)
-    t0 = time.perf_counter()
-    counts = {"resumed": 0, "solved": 0}
-    with Progress(disable=not progress, transient=True) as bar:
-        flat_means = None
-        if flat is not None and flat_mode == "radiometric":
-            task = bar.add_task("flat-frame means", total=len(range(0, h, 16 * BAND_ALIGN)))
-            # near: the mean of the LED model's gain, which normalises it (the intensities'
-            # scale stays the model's)
-            gain = (lambda flats, rows: _near_flat_gain(source, flats, rows)) \
-                if method == "near" else None
-            flat_means = _flat_means(Path(flat), flat_names, (w, h),
-                                     lambda: bar.advance(task), gain)
+    with output as stage:
+        if force and tiles.exists():
+            shutil.rmtree(tiles)
+        tiles.mkdir(parents=True, exist_ok=True)
+        recorded = tiles / "parameters.json"
+        if recorded.exists() and _recorded_key(recorded) != key:
+            LOGGER.warning("%s: discarding the finished bands of an earlier run: its frames, "
+                           "manifest, mask, flat frames or parameters differ from this one's",
+                           tiles)
+            shutil.rmtree(tiles)
+            tiles.mkdir()
+        write_text_atomic(recorded, json.dumps({"key": key, **parameters}, indent=2) + "\n")
+        mask = read_mask(source.get("mask_path"), (h, w))
+        flat_frames = None if flat is None else _Frames(flat, flat_names)
+        t0 = time.perf_counter()
+        counts = {"resumed": 0, "solved": 0}
+        with Progress(disable=not progress, transient=True) as bar:
+            flat_means = None
+            if flat is not None and flat_mode == "radiometric":
+                task = bar.add_task("flat-frame means", total=len(range(0, h, 16 * BAND_ALIGN)))
+                # near: the mean of the LED model's gain, which normalises it (the intensities'
+                # scale stays the model's)
+                gain = (lambda flats, rows: _near_flat_gain(source, flats, rows)) \
+                    if method == "near" else None
+                flat_means = _flat_means(Path(flat), flat_names, (w, h),
+                                         lambda: bar.advance(task), gain)
 
-        def run_pass(prefix: str, label: str, solve) -> None:
-            task = bar.add_task(f"{label}: {len(tops)} bands of {rows} rows", total=len(tops))
-            for top in tops:
-                path = tiles / f"{prefix}_{top:06d}.npz"
-                if path.exists():
-                    counts["resumed"] += 1
+            def run_pass(prefix: str, label: str, solve) -> None:
+                task = bar.add_task(f"{label}: {len(tops)} bands of {rows} rows", total=len(tops))
+                for top in tops:
+                    path = tiles / f"{prefix}_{top:06d}.npz"
+                    if path.exists() and not _band_readable(path):
+                        LOGGER.warning("%s: unreadable (a damaged disk?); solving it again",
+                                       path)
+                        path.unlink()
+                    if path.exists():
+                        counts["resumed"] += 1
+                        bar.advance(task)
+                        continue
+                    _save_band(path, solve(top, min(rows, h - top)))
+                    counts["solved"] += 1
                     bar.advance(task)
-                    continue
-                _save_band(path, solve(top, min(rows, h - top)))
-                counts["solved"] += 1
-                bar.advance(task)
-                if stop_after is not None and counts["solved"] >= stop_after:
-                    raise KeyboardInterrupt(f"stopped after {counts['solved']} bands")
+                    if stop_after is not None and counts["solved"] >= stop_after:
+                        raise KeyboardInterrupt(f"stopped after {counts['solved']} bands")
 
-        def first(top: int, count: int) -> dict:
-            flats = None if flat_frames is None else flat_frames.band(top, count)
-            if flats is not None:
-                check_flat_frames(flats)
-            return _solve_band(source, frames.band(top, count), flats, mask[top:top + count],
-                               slice(top, top + count), method, flat_mode, flat_means)
+            def first(top: int, count: int) -> dict:
+                flats = None if flat_frames is None else flat_frames.band(top, count)
+                if flats is not None:
+                    check_flat_frames(flats)
+                return _solve_band(source, frames.band(top, count), flats, mask[top:top + count],
+                                   slice(top, top + count), method, flat_mode, flat_means)
 
-        run_pass("band", method, first)
-        maps = _assemble(tiles, "band", tops, (h, w))
-        mask &= np.isfinite(maps["normals"]).all(axis=2)
-        lobe = None
-        if method == "near":
-            lobe, labels = _fit_lobe_on_sample(source["layout"], maps.pop("samples"),
-                                               maps["albedo"], mask, ior, materials)
-            cluster_alpha = np.array([c["roughness"] for c in lobe["clusters"]], np.float32)
-            cluster_specular = np.array([c["specular_albedo"] for c in lobe["clusters"]],
-                                        np.float32)
-            saturated, lambertian = maps["saturated"], maps.pop("normals")
-            del maps                     # the first pass's albedo and residual are replaced
-            alpha_map, specular_map = cluster_alpha[labels], cluster_specular[labels]
-            again = _Frames(source["folder"], source["names"])   # PNGs decode top to bottom
-            again_flats = None if flat is None else _Frames(flat, flat_names)
-
-            def second(top: int, count: int) -> dict:
-                band = slice(top, top + count)
-                images = again.band(top, count)
-                highlight = _band_highlight(source, lambertian[band], alpha_map[band],
-                                            specular_map[band], band, ior)
-                flats = None if again_flats is None else again_flats.band(top, count)
-                if flats is not None and flat_mode == "radiometric":
-                    # the lobe was fitted to the corrected frames: correct, then remove it
-                    images = images * _near_flat_gain(source, flats, band) / flat_means
-                    flats = None
-                result = _solve_band(source, images - highlight[..., None], flats, mask[band],
-                                     band, method, flat_mode, None, sample=False)
-                result["reflection"] += np.where(mask[band], highlight.mean(axis=0), 0.0)
-                result["saturated"] = 0       # counted on the frames in the first pass
-                return result
-
-            # Highlights bias the Lambertian normals: remove the fitted lobe and solve again.
-            run_pass("clean", "without highlights", second)
-            del lambertian, alpha_map, specular_map
-            maps = _assemble(tiles, "clean", tops, (h, w))
-            maps["saturated"] = saturated
+            run_pass("band", method, first)
+            maps = _assemble(tiles, "band", tops, (h, w))
             mask &= np.isfinite(maps["normals"]).all(axis=2)
-    seconds = time.perf_counter() - t0
-    mean_residual = float(maps["residual"][mask].mean())
-    shadowed, saturated = maps["shadowed"], maps["saturated"]
-    written = write_ps_maps(out, maps, mask, layout_pitch_mm(source),
-                            None if lobe is None else cluster_alpha,
-                            None if lobe is None else labels)
-    del maps
-    resumed = counts["resumed"]
-    report = {"dataset": str(source.get("path", source["folder"])), "method": method,
-              "route": "bands", "images": k, "backend": _backend(method),
-              "flat_field": None if flat is None else {"frames": str(flat), "mode": flat_mode},
-              "specular_lobe": lobe,
-              "memory_budget_gib": round(budget / 2**30, 3), "band_rows": rows,
-              "bands": len(tops), "bands_resumed": resumed,
-              "maps": written, "light_directions": source["lights"].tolist(),
-              "pixels": int(mask.sum()),
-              "shadowed_observations": shadowed, "saturated_pixels": saturated,
-              "mean_residual": mean_residual, "seconds": round(seconds, 3),
-              "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
-    write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
+            lobe = None
+            if method == "near":
+                lobe, labels = _fit_lobe_on_sample(source["layout"], maps.pop("samples"),
+                                                   maps["albedo"], mask, ior, materials)
+                cluster_alpha = np.array([c["roughness"] for c in lobe["clusters"]], np.float32)
+                cluster_specular = np.array([c["specular_albedo"] for c in lobe["clusters"]],
+                                            np.float32)
+                saturated, lambertian = maps["saturated"], maps.pop("normals")
+                del maps                     # the first pass's albedo and residual are replaced
+                alpha_map, specular_map = cluster_alpha[labels], cluster_specular[labels]
+                again = _Frames(source["folder"], source["names"])   # PNGs decode top to bottom
+                again_flats = None if flat is None else _Frames(flat, flat_names)
+
+                def second(top: int, count: int) -> dict:
+                    band = slice(top, top + count)
+                    images = again.band(top, count)
+                    highlight = _band_highlight(source, lambertian[band], alpha_map[band],
+                                                specular_map[band], band, ior)
+                    flats = None if again_flats is None else again_flats.band(top, count)
+                    if flats is not None and flat_mode == "radiometric":
+                        # the lobe was fitted to the corrected frames: correct, then remove it
+                        images = images * _near_flat_gain(source, flats, band) / flat_means
+                        flats = None
+                    result = _solve_band(source, images - highlight[..., None], flats, mask[band],
+                                         band, method, flat_mode, None, sample=False)
+                    result["reflection"] += np.where(mask[band], highlight.mean(axis=0), 0.0)
+                    result["saturated"] = 0       # counted on the frames in the first pass
+                    return result
+
+                # Highlights bias the Lambertian normals: remove the fitted lobe and solve again.
+                run_pass("clean", "without highlights", second)
+                del lambertian, alpha_map, specular_map
+                maps = _assemble(tiles, "clean", tops, (h, w))
+                maps["saturated"] = saturated
+                mask &= np.isfinite(maps["normals"]).all(axis=2)
+        seconds = time.perf_counter() - t0
+        mean_residual = float(maps["residual"][mask].mean())
+        shadowed, saturated = maps["shadowed"], maps["saturated"]
+        written = write_ps_maps(stage, maps, mask, layout_pitch_mm(source),
+                                None if lobe is None else cluster_alpha,
+                                None if lobe is None else labels)
+        del maps
+        resumed = counts["resumed"]
+        if resumed:
+            LOGGER.warning("%s: resumed: %d of %d bands were finished by an earlier run with "
+                           "the same inputs", out, resumed, len(tops) * (2 if lobe else 1))
+        report = {"dataset": str(source.get("path", source["folder"])), "method": method,
+                  "route": "bands", "images": k, "backend": _backend(method),
+                  "flat_field": None if flat is None else {"frames": str(flat), "mode": flat_mode},
+                  "specular_lobe": lobe,
+                  "memory_budget_gib": round(budget / 2**30, 3), "band_rows": rows,
+                  "bands": len(tops), "bands_resumed": resumed,
+                  "maps": written, "light_directions": source["lights"].tolist(),
+                  "pixels": int(mask.sum()),
+                  "shadowed_observations": shadowed, "saturated_pixels": saturated,
+                  "mean_residual": mean_residual, "seconds": round(seconds, 3),
+                  "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+        write_text_atomic(stage / "report.json", json.dumps(report, indent=2) + "\n")
     shutil.rmtree(tiles)
     return report
+
+
+def _band_readable(path: Path) -> bool:
+    try:
+        with np.load(path) as band:
+            return "residual" in band.files and band["residual"].ndim == 2
+    except Exception:               # numpy raises several types for a damaged archive
+        return False
+
+
+def _recorded_key(path: Path) -> str | None:
+    try:
+        return json.loads(path.read_text()).get("key")
+    except (OSError, ValueError, AttributeError):
+        return None                 # unreadable: discarded as another run's
+
+
+def _input_digest(source: dict, frames, flat, flat_names) -> str:
+    """sha256 of what the bands depend on besides the parameters: the manifest and mask
+    (their bytes) and every frame and flat frame (path, size and modification time: reading
+    32 frames of 100 MP again to hash them would cost as much as a band)."""
+    digest = hashlib.sha256()
+    for small in (source.get("path"), source.get("mask_path")):
+        if small is not None and Path(small).is_file():
+            digest.update(str(small).encode() + Path(small).read_bytes())
+    stated = list(frames) + ([Path(flat) / n for n in flat_names] if flat_names else [])
+    for path in stated:
+        info = Path(path).stat()
+        digest.update(f"{path}|{info.st_size}|{info.st_mtime_ns}".encode())
+    return digest.hexdigest()
 
 
 def _fit_lobe_on_sample(layout: dict, samples: dict, albedo, mask, ior: float,

@@ -107,14 +107,40 @@ def _painting_rows(h: Hypothesis) -> list[dict]:
 
 def compare_renders(paths, out_dir, labels=None, model: str = "auto",
                     force: bool = False, denoise: bool = True) -> dict:
-    """Write ``sheet.png``, ``de2000_*.png``, ``summary.json``, ``summary.csv`` and
-    ``index.html`` comparing renders; returns the summary.
+    """Write ``sheet.png``, ``visitor_K.png``, ``summary.json``, ``summary.csv`` and
+    ``index.html`` comparing renders, as one set (:class:`lightsim.output.OutputSet`: existing
+    ones replaced only with ``force``); returns the summary.
 
     Raises
     ------
     SceneError
         Fewer than two renders, renders of different sizes, a missing scotopic channel.
     """
+    from lightsim.output import OutputSet
+
+    out = Path(out_dir)
+    paths = [Path(p) for p in paths]
+    if len(paths) < 2:
+        raise SceneError("compare needs at least two renders")
+    labels = list(labels or [])
+    if labels and len(labels) != len(paths):
+        raise SceneError(f"{len(labels)} labels for {len(paths)} renders; give one "
+                         "label a render", parameter="--labels")
+    hypotheses = [load_hypothesis(p, labels[i] if labels else None) for i, p in enumerate(paths)]
+    shape = hypotheses[0].xyz.shape
+    for h in hypotheses[1:]:
+        if h.xyz.shape != shape:
+            raise SceneError(f"{h.path.name} is {h.xyz.shape[1]}x{h.xyz.shape[0]}, "
+                             f"{hypotheses[0].path.name} is {shape[1]}x{shape[0]}; render them "
+                             "at one resolution", file=str(h.path))
+    products = ["sheet.png", "summary.json", "summary.csv", "index.html"] + [
+        f"visitor_{k}.png" for k in range(len(hypotheses))]
+    with OutputSet(out, products, force) as stage:
+        return _write_comparison(stage, hypotheses, model, denoise)
+
+
+def _write_comparison(out: Path, hypotheses, model: str, denoise: bool) -> dict:
+    """The sheet, visitor images, summary and page of ``hypotheses``, written into ``out``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -123,29 +149,11 @@ def compare_renders(paths, out_dir, labels=None, model: str = "auto",
 
     from lightsim.atomic import atomic_path, write_text_atomic
     from lightsim.compare.html import write_index_html
-    from lightsim.errors import OutputExistsError
     from lightsim.perception.display import encode_display, visitor_display
     from lightsim.perception.models import estimate_adaptation, perceive
     from lightsim.validate.metrics import delta_e2000_map
 
-    out = Path(out_dir)
-    if (out / "summary.json").exists() and not force:
-        raise OutputExistsError(f"{out / 'summary.json'} exists; pass --force to overwrite")
-    paths = [Path(p) for p in paths]
-    if len(paths) < 2:
-        raise SceneError("compare needs at least two renders")
-    labels = list(labels or [])
-    if labels and len(labels) != len(paths):
-        raise SceneError(f"{len(labels)} labels for {len(paths)} renders")
-    hypotheses = [load_hypothesis(p, labels[i] if labels else None) for i, p in enumerate(paths)]
     shape = hypotheses[0].xyz.shape
-    for h in hypotheses[1:]:
-        if h.xyz.shape != shape:
-            raise SceneError(f"{h.path.name} is {h.xyz.shape[1]}x{h.xyz.shape[0]}, "
-                             f"{hypotheses[0].path.name} is {shape[1]}x{shape[0]}; render them "
-                             "at one resolution", file=str(h.path))
-    out.mkdir(parents=True, exist_ok=True)
-
     adaptations = [estimate_adaptation(h.xyz, h.scotopic, white_xy=h.white_xy)
                    for h in hypotheses]
     perceived, parameters = [], []

@@ -31,13 +31,11 @@ from functools import lru_cache
 
 import numpy as np
 
+from abacus.photometry import K_M_SCOTOPIC
 from lightsim.mitsuba.spectra import K_M, WAVELENGTHS_NM, cmfs_xyz
 
 __all__ = ["K_M_SCOTOPIC", "VISION_CHANNELS", "vision_sensitivities", "xyz_film", "vision_film",
            "channels_film"]
-
-K_M_SCOTOPIC = 1700.0
-"""Scotopic maximum luminous efficacy, lm/W."""
 
 VISION_CHANNELS = ("X", "Y", "Z", "scotopic.Y", "cone.L", "cone.M", "cone.S")
 """Channel names of a render, in order: the XYZ film's three, then the vision film's bands."""

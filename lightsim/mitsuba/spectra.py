@@ -22,6 +22,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from abacus.photometry import K_M
+
 __all__ = [
     "K_M",
     "WAVELENGTHS_NM",
@@ -38,8 +40,6 @@ __all__ = [
     "mitsuba_spectrum",
 ]
 
-K_M = 683.0
-"""Maximum luminous efficacy of photopic vision, lm/W (CIE 015:2018)."""
 
 WAVELENGTHS_NM = np.arange(360.0, 831.0, 1.0)
 """Wavelength grid of every spectrum handed to Mitsuba, nm (Mitsuba's visible range)."""

@@ -122,7 +122,9 @@ def _acuity(display_xyz, header, parameters, path):
     adapting = parameters.get("mesopic_adaptation_cd_m2",
                               parameters["adaptation"]["photopic_cd_m2"])
     if parameters["model"] == "scotopic":
-        adapting = parameters["adaptation"]["scotopic_cd_m2"] * 683.0 / 1699.0
+        from abacus.photometry import V_PRIME_555
+
+        adapting = parameters["adaptation"]["scotopic_cd_m2"] * V_PRIME_555
     ppd = display_xyz.shape[1] / float(fov)
     blurred, sigma = acuity_blur(display_xyz, adapting, ppd)
     return blurred, {"resolvable_cpd": resolvable_frequency_cpd(adapting),
@@ -131,26 +133,37 @@ def _acuity(display_xyz, header, parameters, path):
 
 def tonemap_exr(exr_path, out_png, model: str = "auto", adaptation_cd_m2: float | None = None,
                 region: str = "centre", display: str = "srgb", acuity: bool = False,
-                denoise: bool = True) -> dict:
+                denoise: bool = True, force: bool = False) -> dict:
     """Tone-map a lightsim EXR to a PNG and ``OUT.json``; returns the parameters.
 
     The adaptation is measured on the EXR as rendered; with ``denoise`` the image shown is
-    denoised first (:mod:`lightsim.perception.denoise`).
+    denoised first (:mod:`lightsim.perception.denoise`). The two files are written as a set
+    (:class:`lightsim.output.OutputSet`); existing ones are replaced only with ``force``, and
+    never the render's own PNG and JSON (its provenance).
 
     Raises
     ------
     lightsim.errors.SceneError
-        The EXR lacks the X, Y, Z or scotopic.Y channels (render it with lightsim).
+        The EXR lacks the X, Y, Z or scotopic.Y channels (render it with lightsim), or ``out_png``
+        would replace the render's own files.
+    lightsim.errors.OutputExistsError
+        The PNG or its JSON exists and ``force`` is False.
     """
     from PIL import Image, PngImagePlugin
 
-    from lightsim.atomic import atomic_path, write_text_atomic
+    from lightsim.atomic import write_text_atomic
     from lightsim.errors import SceneError
     from lightsim.exr import cone_excitations, provenance_of, read_vision_exr
+    from lightsim.output import OutputSet
     from lightsim.perception.denoise import guides_of
     from lightsim.perception.models import estimate_adaptation
 
     path = Path(exr_path)
+    out_png = Path(out_png)
+    if out_png.with_suffix("").resolve() == path.with_suffix("").resolve():
+        raise SceneError(f"--out {out_png} would replace the render's own PNG and JSON (its "
+                         "provenance); give another name, e.g. visitor.png", file=str(path))
+    output = OutputSet(out_png.parent, [out_png.name, out_png.with_suffix(".json").name], force)
     channels, header = read_vision_exr(path)
     xyz = np.stack([channels[c] for c in "XYZ"], axis=2).astype(np.float64)
     scotopic = channels["scotopic.Y"].astype(np.float64)
@@ -170,8 +183,8 @@ def tonemap_exr(exr_path, out_png, model: str = "auto", adaptation_cd_m2: float 
     parameters.update({"display": display, "input": str(path)})
     info = PngImagePlugin.PngInfo()
     info.add_text("lightsim:perception", json.dumps(parameters, sort_keys=True))
-    out_png = Path(out_png)
-    with atomic_path(out_png, suffix=".png") as tmp:
-        Image.fromarray(pixels, "RGB").save(tmp, format="PNG", pnginfo=info)
-    write_text_atomic(out_png.with_suffix(".json"), json.dumps(parameters, indent=2) + "\n")
+    with output as stage:
+        Image.fromarray(pixels, "RGB").save(stage / out_png.name, format="PNG", pnginfo=info)
+        write_text_atomic(stage / out_png.with_suffix(".json").name,
+                          json.dumps(parameters, indent=2) + "\n")
     return parameters

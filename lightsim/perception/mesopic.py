@@ -24,13 +24,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from abacus.photometry import V_PRIME_555
+
 __all__ = ["A_MES2", "B_MES2", "V_PRIME_555", "LOWER_LIMIT_CD_M2", "UPPER_LIMIT_CD_M2",
            "mesopic_luminance_from_m", "mesopic_adaptation_CIE191"]
 
 A_MES2, B_MES2 = 0.7670, 0.3334
 """Coefficients of m = a + b log10(L_mes) (CIE 191:2010)."""
-V_PRIME_555 = 683.0 / 1699.0
-"""V'(555 nm): the ratio of the photopic and scotopic maximum efficacies."""
 LOWER_LIMIT_CD_M2, UPPER_LIMIT_CD_M2 = 0.005, 5.0
 """Mesopic range of the system, photopic-equivalent luminance."""
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lightsim.errors import OutputExistsError, SceneError
+from lightsim.errors import SceneError
 
 __all__ = ["GROUND_TRUTHS", "ValidationSettings", "builtin_candidate", "load_candidate",
            "validate_scene"]
@@ -104,11 +104,12 @@ def _write_map(out: Path, name: str, values: np.ndarray, label: str, vmax: float
     import OpenEXR
 
     from lightsim.atomic import atomic_path
+    from lightsim.exr import write_exr_file
 
     data = np.nan_to_num(values.astype(np.float32), nan=0.0)
     with atomic_path(out / f"{name}.exr") as tmp:
-        OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage},
-                     {"Y": data}).write(str(tmp))
+        write_exr_file(OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION,
+                                     "type": OpenEXR.scanlineimage}, {"Y": data}), tmp)
     fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
     shown = ax.imshow(values, cmap="magma", vmin=0, vmax=vmax)
     ax.set_axis_off()
@@ -132,7 +133,8 @@ def validate_scene(scene, candidate: str, out_dir, variants=None, camera=None,
     SceneError
         Unreadable candidate, a candidate of another size, or no pixel that both images cover.
     OutputExistsError
-        ``report.json`` exists and ``force`` is False.
+        ``report.json`` or a ground truth exists and ``force`` is False (the outputs are
+        written as one set, :class:`lightsim.output.OutputSet`).
     """
     from lightsim.exr import write_render_exr, xyz_to_rec709
     from lightsim.render import RenderSettings, render_xyz
@@ -140,10 +142,11 @@ def validate_scene(scene, candidate: str, out_dir, variants=None, camera=None,
     from lightsim.usd.translate import translate_stage
     from lightsim.validate import metrics
 
+    from lightsim.output import OutputSet
+
     settings = settings or ValidationSettings()
-    out = Path(out_dir)
-    if (out / "report.json").exists() and not force:
-        raise OutputExistsError(f"{out / 'report.json'} exists; pass --force to overwrite")
+    output = OutputSet(out_dir, ["report.json"] + [f"truth_{n}.exr" for n in GROUND_TRUTHS],
+                       force)
     info = open_stage(scene, variants)
     translation = translate_stage(info, camera)
     width, height = settings.resolution or translation.camera.default_resolution()
@@ -155,51 +158,53 @@ def validate_scene(scene, candidate: str, out_dir, variants=None, camera=None,
             raise SceneError(f"candidate is {image.shape[1]}x{image.shape[0]} but the ground "
                              f"truth is {width}x{height}; render the candidate at that size or "
                              "pass --resolution", file=str(candidate))
-    out.mkdir(parents=True, exist_ok=True)
-    report = {"scene": str(scene), "variants": dict(variants or {}),
-              "camera": translation.camera.prim_path, "candidate": str(candidate),
-              "candidate_space": settings.candidate_space, "resolution": [width, height],
-              "spp": settings.spp, "white_percentile": metrics.WHITE_PERCENTILE,
-              "ground_truths": {}}
-    if candidate == "builtin":
-        report["builtin_diffuse_model"] = settings.diffuse_model
-    for name, depth in GROUND_TRUTHS.items():
-        xyz, _ = render_xyz(scene, variants, camera, RenderSettings(
-            spp=settings.spp, resolution=(width, height), seed=settings.seed,
-            max_depth=depth, rfilter="box"), progress=progress)
-        truth = xyz_to_rec709(xyz)
-        write_render_exr(out / f"truth_{name}.exr", xyz, {"scene": str(scene),
-                                                          "max_depth": depth})
-        valid = np.isfinite(image).all(axis=2) & (metrics.luminance(truth) > 0)
-        covered = valid & (metrics.luminance(image) > 0)
-        if not covered.any():
-            raise SceneError("the candidate and the ground truth share no lit pixel (an empty "
-                             "or misaligned candidate?)", file=str(candidate))
-        scale = metrics.exposure_match(image, truth, valid) if settings.exposure_match else 1.0
-        test = image * scale
-        white = float(np.percentile(xyz[..., 1][valid], metrics.WHITE_PERCENTILE))
-        de = metrics.delta_e2000_map(test, truth, white)
-        flip, flip_mean = metrics.flip_map(np.where(valid[..., None], test, 0.0),
-                                           np.where(valid[..., None], truth, 0.0))
-        ratio = metrics.luminance_ratio_map(test, truth)
-        _write_map(out, f"{name}_de2000", np.where(valid, de, np.nan),
-                   f"CIEDE2000 vs {name} ground truth", vmax=10.0)
-        _write_map(out, f"{name}_flip", flip, f"HDR-FLIP vs {name} ground truth", vmax=1.0)
-        _write_map(out, f"{name}_luminance_ratio", ratio, f"luminance ratio vs {name}", vmax=2.0)
-        report["ground_truths"][name] = {
-            "max_depth": depth, "exposure_scale": scale, "white_luminance_cd_m2": white,
-            "delta_e2000": metrics.summarise(de, valid), "hdr_flip_mean": flip_mean,
-            "luminance_ratio": metrics.summarise(ratio, valid),
-            "mean_luminance_cd_m2": {"truth": float(metrics.luminance(truth)[valid].mean()),
-                                     "candidate": float(metrics.luminance(test)[valid].mean())},
-        }
-    if candidate == "builtin":
-        from lightsim.exr import XYZ_TO_REC709
+    with output as out:
+        report = {"scene": str(scene), "variants": dict(variants or {}),
+                  "camera": translation.camera.prim_path, "candidate": str(candidate),
+                  "candidate_space": settings.candidate_space, "resolution": [width, height],
+                  "spp": settings.spp, "white_percentile": metrics.WHITE_PERCENTILE,
+                  "ground_truths": {}}
+        if candidate == "builtin":
+            report["builtin_diffuse_model"] = settings.diffuse_model
+        for name, depth in GROUND_TRUTHS.items():
+            xyz, _ = render_xyz(scene, variants, camera, RenderSettings(
+                spp=settings.spp, resolution=(width, height), seed=settings.seed,
+                max_depth=depth, rfilter="box"), progress=progress)
+            truth = xyz_to_rec709(xyz)
+            write_render_exr(out / f"truth_{name}.exr", xyz, {"scene": str(scene),
+                                                              "max_depth": depth})
+            valid = np.isfinite(image).all(axis=2) & (metrics.luminance(truth) > 0)
+            covered = valid & (metrics.luminance(image) > 0)
+            if not covered.any():
+                raise SceneError("the candidate and the ground truth share no lit pixel (an empty "
+                                 "or misaligned candidate?)", file=str(candidate))
+            scale = metrics.exposure_match(image, truth, valid) if settings.exposure_match else 1.0
+            test = image * scale
+            white = float(np.percentile(xyz[..., 1][valid], metrics.WHITE_PERCENTILE))
+            de = metrics.delta_e2000_map(test, truth, white)
+            flip, flip_mean = metrics.flip_map(np.where(valid[..., None], test, 0.0),
+                                               np.where(valid[..., None], truth, 0.0))
+            ratio = metrics.luminance_ratio_map(test, truth)
+            _write_map(out, f"{name}_de2000", np.where(valid, de, np.nan),
+                       f"CIEDE2000 vs {name} ground truth", vmax=10.0)
+            _write_map(out, f"{name}_flip", flip, f"HDR-FLIP vs {name} ground truth", vmax=1.0)
+            _write_map(out, f"{name}_luminance_ratio", ratio, f"luminance ratio vs {name}",
+                       vmax=2.0)
+            report["ground_truths"][name] = {
+                "max_depth": depth, "exposure_scale": scale, "white_luminance_cd_m2": white,
+                "delta_e2000": metrics.summarise(de, valid), "hdr_flip_mean": flip_mean,
+                "luminance_ratio": metrics.summarise(ratio, valid),
+                "mean_luminance_cd_m2": {
+                    "truth": float(metrics.luminance(truth)[valid].mean()),
+                    "candidate": float(metrics.luminance(test)[valid].mean())},
+            }
+        if candidate == "builtin":
+            from lightsim.exr import XYZ_TO_REC709
 
-        write_render_exr(out / "candidate_builtin.exr", image @ np.linalg.inv(XYZ_TO_REC709).T,
-                         {"shader": "lightsim numpy reference", "diffuse_model":
-                          settings.diffuse_model})
-    from lightsim.atomic import write_text_atomic
+            write_render_exr(out / "candidate_builtin.exr", image @ np.linalg.inv(XYZ_TO_REC709).T,
+                             {"shader": "lightsim numpy reference", "diffuse_model":
+                              settings.diffuse_model})
+        from lightsim.atomic import write_text_atomic
 
-    write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
+        write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
     return report

@@ -1,0 +1,134 @@
+"""``lightsim abacus ...``: the light-source catalogue."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from lightsim.cli.arguments import number, source
+from lightsim.errors import SceneError
+
+__all__ = ["add_commands"]
+
+
+def _abacus_list(args) -> int:
+    import abacus
+    from abacus.report import TABLE_HEADER, table_row
+
+    rows = [TABLE_HEADER] + [table_row(abacus.get(name)) for name in abacus.names()]
+    widths = [max(len(row[i]) for row in rows) for i in range(len(TABLE_HEADER))]
+    for row in rows:
+        print("  ".join(cell.ljust(width) for cell, width in zip(row, widths)).rstrip())
+    for base, entry in abacus.PARAMETRIC.items():
+        low, high = entry["range"]
+        print(f"{base}@VALUE: {entry['parameter']} {low:g}-{high:g} {entry['unit']}")
+    return 0
+
+
+def _abacus_show(args) -> int:
+    record = source(args.name).to_json()
+    if args.json:
+        print(json.dumps(record, indent=2, sort_keys=True))
+    else:
+        for key, value in record.items():
+            print(f"{key:>22}: {value}")
+    return 0
+
+
+def _abacus_plot(args) -> int:
+    from abacus.report import plot_spds
+    from lightsim.output import OutputSet
+
+    sources = [source(name) for name in args.names]
+    with OutputSet.for_files([args.out], args.force) as stage:
+        plot_spds(sources, stage / Path(args.out).name)
+    print(args.out)
+    return 0
+
+
+def _abacus_export(args) -> int:
+    from abacus.report import spd_csv
+
+    text = spd_csv(source(args.name))
+    if args.out:
+        from lightsim.atomic import write_text_atomic
+        from lightsim.output import OutputSet
+
+        with OutputSet.for_files([args.out], args.force) as stage:
+            write_text_atomic(stage / Path(args.out).name, text)
+        print(args.out)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def _abacus_sun(args) -> int:
+    from abacus.historical_time import resolve_instant, sunset_hhmm
+    from abacus.moonlight import (illuminated_fraction, moon_illuminance_lx, moon_position,
+                                  phase_angle_deg)
+    from abacus.solar_position import sun_position
+
+    try:
+        instant = resolve_instant(args.date, args.time, args.latitude, args.longitude,
+                                  args.calendar, args.italian_epoch)
+    except ValueError as error:
+        raise SceneError(f"{error}; see lightsim abacus sun --help") from None
+    elevation, azimuth = sun_position(instant.julian_day_ut, args.latitude, args.longitude)
+    moon_elevation, moon_azimuth, distance = moon_position(instant.julian_day_ut, args.latitude,
+                                                           args.longitude)
+    phase = phase_angle_deg(instant.julian_day_ut)
+    moonlight = moon_illuminance_lx(phase, moon_elevation, distance)
+    record = {"note": instant.note, "calendar": instant.calendar,
+              "local_date": "%04d-%02d-%02d" % instant.local_date,
+              "local_mean_time": sunset_hhmm(instant.local_hours),
+              "gregorian_date": "%04d-%02d-%02d" % instant.gregorian_date,
+              "julian_day_ut": round(instant.julian_day_ut, 6),
+              "sun_elevation_deg": round(elevation, 3), "sun_azimuth_deg": round(azimuth, 3),
+              "moon_elevation_deg": round(moon_elevation, 3),
+              "moon_azimuth_deg": round(moon_azimuth, 3),
+              "moon_illuminated_fraction": round(illuminated_fraction(phase), 3),
+              "moonlight_normal_lx": round(moonlight, 5)}
+    if args.json:
+        print(json.dumps(record, indent=2))
+    else:
+        for key, value in record.items():
+            print(f"{key:>18}: {value}")
+    return 0
+
+
+
+def add_commands(commands) -> None:
+    abacus_cmd = commands.add_parser("abacus", help="light-source catalogue").add_subparsers(
+        dest="abacus_command", required=True)
+    abacus_cmd.add_parser("list", help="the entries with their colorimetry").set_defaults(
+        func=_abacus_list)
+    show = abacus_cmd.add_parser("show", help="one entry, its colorimetry and provenance")
+    show.add_argument("name")
+    show.add_argument("--json", action="store_true")
+    show.set_defaults(func=_abacus_show)
+    plot = abacus_cmd.add_parser("plot", help="relative SPDs with V and V' overlaid")
+    plot.add_argument("names", nargs="+")
+    plot.add_argument("--out", required=True, help="PNG file")
+    plot.add_argument("--force", action="store_true", help="replace an existing file")
+    plot.set_defaults(func=_abacus_plot)
+    export = abacus_cmd.add_parser("export", help="an entry's SPD as CSV")
+    export.add_argument("name")
+    export.add_argument("--csv", action="store_true", help="CSV (the only format)")
+    export.add_argument("--out", help="file (default: standard output)")
+    export.add_argument("--force", action="store_true", help="replace an existing file")
+    export.set_defaults(func=_abacus_export)
+    sun = abacus_cmd.add_parser("sun", help="sun and moon for a historical date and hour")
+    sun.add_argument("--date", required=True, help="YYYY-MM-DD")
+    sun.add_argument("--time", required=True,
+                     help="local mean time HH:MM, or an Italian hour: '2 italian', "
+                          "'ore 2 di notte', 'second hour of the night'")
+    sun.add_argument("--italian-epoch", default="ave-maria", choices=["ave-maria", "sunset"],
+                     help="Italian hour 0: the evening Ave Maria (clocks and bells, half an "
+                          "hour after sunset) or sunset (sundials)")
+    sun.add_argument("--calendar", default="auto", choices=["auto", "julian", "gregorian"],
+                     help="auto: Julian before 15 October 1582")
+    sun.add_argument("--latitude", type=number(-90, 90), default=41.963, help="deg N (Tivoli)")
+    sun.add_argument("--longitude", type=number(-180, 360), default=12.796, help="deg E (Tivoli)")
+    sun.add_argument("--json", action="store_true")
+    sun.set_defaults(func=_abacus_sun)

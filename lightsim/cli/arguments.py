@@ -1,0 +1,125 @@
+"""Argument types that check at the door: a value outside its range is refused by argparse
+(exit 2, the option named, the allowed range given) before any work starts."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+
+from lightsim.errors import SceneError
+
+__all__ = ["count", "number", "fraction", "seconds", "resolution", "memory", "input_errors",
+           "source"]
+
+
+def count(minimum: int = 1, maximum: int | None = None):
+    """An integer type for argparse, at least ``minimum`` (and at most ``maximum``)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < minimum or (maximum is not None and value > maximum):
+            top = "" if maximum is None else f" and at most {maximum}"
+            raise argparse.ArgumentTypeError(f"{value} is out of range: give at least "
+                                             f"{minimum}{top}")
+        return value
+    return parse
+
+
+def number(low: float | None = None, high: float | None = None, low_open: bool = False,
+           high_open: bool = False):
+    """A finite float type for argparse in [low, high] (``*_open``: the bound excluded)."""
+    left = "(" if low_open or low is None else "["
+    right = ")" if high_open or high is None else "]"
+    interval = (f"{left}{'-inf' if low is None else f'{low:g}'}, "
+                f"{'inf' if high is None else f'{high:g}'}{right}")
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if (not math.isfinite(value)
+                or (low is not None and (value < low or (low_open and value == low)))
+                or (high is not None and (value > high or (high_open and value == high)))):
+            raise argparse.ArgumentTypeError(f"{text} is out of range: give a finite number "
+                                             f"in {interval}")
+        return value
+    return parse
+
+
+def fraction(text: str) -> float:
+    """``2%`` or ``0.02``: a fraction in (0, 1)."""
+    try:
+        value = float(text[:-1]) / 100 if text.endswith("%") else float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a fraction such as 2% or 0.02")
+    if not 0 < value < 1:
+        raise argparse.ArgumentTypeError(f"{text} is out of range: give a fraction between 0 "
+                                         "and 1 (0 and 100%), exclusive")
+    return value
+
+
+def seconds(text: str) -> float:
+    """``60``, ``60s``, ``5min``, ``1h``: a positive, finite duration in seconds."""
+    units = {"s": 1.0, "min": 60.0, "m": 60.0, "h": 3600.0}
+    body, factor = text, 1.0
+    for suffix in sorted(units, key=len, reverse=True):
+        if text.endswith(suffix):
+            body, factor = text[:-len(suffix)], units[suffix]
+            break
+    try:
+        value = float(body) * factor
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a duration such as 60s or 5min")
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text} is out of range: give a positive, finite "
+                                         "duration")
+    return value
+
+
+def resolution(text: str) -> tuple[int, int]:
+    """``WIDTHxHEIGHT``, both from 1 to 16384 pixels."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} must look like WIDTHxHEIGHT, e.g. 640x480")
+    if not (1 <= width <= 16384 and 1 <= height <= 16384):
+        raise argparse.ArgumentTypeError(f"{text} is out of range: give 1 to 16384 pixels a "
+                                         "side")
+    return width, height
+
+
+def memory(text: str) -> str:
+    """A memory budget such as ``6GB`` or ``512MB`` (checked here, passed on as text)."""
+    from capture_pipeline.ps.tiled import parse_memory
+
+    try:
+        size = parse_memory(text)
+    except ValueError:
+        size = 0
+    if size <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: give a positive size such as 6GB or 512MB")
+    return text
+
+
+@contextlib.contextmanager
+def input_errors():
+    """A library's bad-input errors (ValueError and its subclasses, an output that exists) as
+    a SceneError: the message already names the file; ``main`` exits 2."""
+    try:
+        yield
+    except (ValueError, FileExistsError) as error:
+        raise SceneError(str(error)) from None
+
+
+def source(name: str):
+    """The abacus entry ``name``, or a SceneError listing the entries."""
+    import abacus
+
+    try:
+        return abacus.get(name)
+    except (KeyError, ValueError) as error:
+        raise SceneError(error.args[0]) from None
