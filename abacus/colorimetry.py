@@ -23,18 +23,22 @@ import numpy as np
 
 from abacus.photometry import K_M, K_M_SCOTOPIC
 
-__all__ = ["K_M", "K_M_SCOTOPIC", "cct_duv", "cri_ra", "tm30", "sp_ratio",
-           "luminous_efficacy_of_radiation", "colorimetry"]
+__all__ = ["K_M", "K_M_SCOTOPIC", "WAVELENGTHS_NM", "cct_duv", "cri_ra", "tm30", "sp_ratio",
+           "luminous_efficacy_of_radiation", "colorimetry", "on_grid"]
 
-_WAVELENGTHS = np.arange(360.0, 831.0, 1.0)
+WAVELENGTHS_NM = np.arange(360.0, 831.0, 1.0)
+"""The project's spectral grid, 360-830 nm by 1 nm (Mitsuba's visible range)."""
 
 
-def _on_grid(sd) -> np.ndarray:
+def on_grid(sd, outside: str = "zero") -> np.ndarray:
+    """A colour ``SpectralDistribution`` sampled on :data:`WAVELENGTHS_NM`, float64; beyond
+    its own range ``outside`` = "zero" (colorimetry) or "edge" (its end values, for emission)."""
     import colour
 
     sd = sd.copy()
-    sd.extrapolator_kwargs = {"method": "Constant", "left": 0.0, "right": 0.0}
-    return sd.align(colour.SpectralShape(360, 830, 1)).values
+    edge = None if outside == "edge" else 0.0
+    sd.extrapolator_kwargs = {"method": "Constant", "left": edge, "right": edge}
+    return sd.align(colour.SpectralShape(360, 830, 1)).values.astype(np.float64)
 
 
 def _lef(name: str) -> np.ndarray:
@@ -44,7 +48,7 @@ def _lef(name: str) -> np.ndarray:
              else colour.colorimetry.SDS_LEFS_SCOTOPIC)
     key = ("CIE 1924 Photopic Standard Observer" if name == "photopic"
            else "CIE 1951 Scotopic Standard Observer")
-    return _on_grid(table[key])
+    return on_grid(table[key])
 
 
 def cct_duv(sd) -> tuple[float, float]:
@@ -77,17 +81,17 @@ def tm30(sd) -> tuple[float, float]:
 
 def sp_ratio(sd) -> float:
     """Scotopic to photopic ratio S/P of the source."""
-    values = _on_grid(sd)
-    scotopic = K_M_SCOTOPIC * np.trapezoid(values * _lef("scotopic"), _WAVELENGTHS)
-    photopic = K_M * np.trapezoid(values * _lef("photopic"), _WAVELENGTHS)
+    values = on_grid(sd)
+    scotopic = K_M_SCOTOPIC * np.trapezoid(values * _lef("scotopic"), WAVELENGTHS_NM)
+    photopic = K_M * np.trapezoid(values * _lef("photopic"), WAVELENGTHS_NM)
     return float(scotopic / photopic)
 
 
 def luminous_efficacy_of_radiation(sd) -> float:
     """LER, lm/W: 683 integral(V S) / integral(S) over 360-830 nm."""
-    values = _on_grid(sd)
-    return float(K_M * np.trapezoid(values * _lef("photopic"), _WAVELENGTHS)
-                 / np.trapezoid(values, _WAVELENGTHS))
+    values = on_grid(sd)
+    return float(K_M * np.trapezoid(values * _lef("photopic"), WAVELENGTHS_NM)
+                 / np.trapezoid(values, WAVELENGTHS_NM))
 
 
 def colorimetry(sd) -> dict:

@@ -31,8 +31,8 @@ from abacus.solar_position import horizontal_coordinates, refracted, solar_coord
 from abacus.source import Source
 
 __all__ = ["EARTH_RADIUS_KM", "MEAN_DISTANCE_KM", "EXTINCTION_MAG_PER_AIRMASS", "MoonSource",
-           "illuminated_fraction", "lunar_coordinates", "moon_position", "moon_illuminance_lx",
-           "phase_angle_deg"]
+           "illuminated_fraction", "lunar_coordinates", "moon_for", "moon_position",
+           "moon_illuminance_lx", "phase_angle_deg"]
 
 EARTH_RADIUS_KM = 6378.14
 MEAN_DISTANCE_KM = 384400.0
@@ -122,38 +122,32 @@ class MoonSource(Source):
     """The Moon of the prim's site, date and hour (the ``abacus:*`` attributes of
     :mod:`abacus.daylight`, plus ``abacus:extinction_mag``), as a directional light."""
 
-    def to_mitsuba_sky(self, prim, matrix, info):
-        """(Mitsuba ``directional`` emitter dict, facts for the render report)."""
-        from abacus.daylight import instant_for_prim, sky_frame, sky_parameters, \
-            sun_direction_enu
-        from lightsim.errors import SceneError
-        from lightsim.mitsuba import spectra
+    sky_model = "moon"
 
-        p = sky_parameters(prim)
-        attr = prim.GetAttribute("abacus:extinction_mag")
-        extinction = float(attr.Get()) if attr and attr.HasAuthoredValue() else \
-            EXTINCTION_MAG_PER_AIRMASS
-        instant = instant_for_prim(prim, p)
-        jd = instant.julian_day_ut
-        elevation, azimuth, distance = moon_position(jd, float(p["latitude_deg"]),
-                                                     float(p["longitude_deg"]))
-        phase = phase_angle_deg(jd)
-        if elevation <= 0.0:
-            raise SceneError(f"the moon is below the horizon (elevation {elevation:.1f} deg, "
-                             f"phase angle {phase:.0f} deg) at {p['date']} {p['time']}; choose "
-                             f"another hour or moon/full", prim_path=str(prim.GetPath()))
-        illuminance = moon_illuminance_lx(phase, elevation, distance, extinction)
-        east, north, up, _ = sky_frame(prim, info, "sunsky")
-        e, n, u = sun_direction_enu(elevation, azimuth)
-        towards_moon = e * east + n * north + u * up
-        irradiance = spectra.scaled_to_luminance(spectra.sd_to_array(self.spd), illuminance)
-        emitter = {"type": "directional", "direction": [float(-c) for c in towards_moon],
-                   "irradiance": spectra.mitsuba_spectrum(irradiance)}
-        facts = {"moon_elevation_deg": elevation, "moon_azimuth_deg": azimuth,
-                 "phase_angle_deg": phase,
-                 "illuminated_fraction": illuminated_fraction(phase),
-                 "illuminance_normal_lx": illuminance,
-                 "illuminance_horizontal_lx": illuminance * math.sin(math.radians(elevation)),
-                 "calendar_note": instant.note, "julian_day": jd}
-        return emitter, facts
 
+def moon_for(params: dict, extinction_mag: float = EXTINCTION_MAG_PER_AIRMASS) -> dict:
+    """The Moon of the site, date and hour of ``params`` (:data:`abacus.daylight.SKY_DEFAULTS`
+    keys): its position, phase and illuminance, and the instant.
+
+    Raises
+    ------
+    ValueError
+        An unreadable date or time, or a Moon below the horizon.
+    """
+    from abacus.daylight import instant_for
+
+    instant = instant_for(params)
+    jd = instant.julian_day_ut
+    elevation, azimuth, distance = moon_position(jd, float(params["latitude_deg"]),
+                                                 float(params["longitude_deg"]))
+    phase = phase_angle_deg(jd)
+    if elevation <= 0.0:
+        raise ValueError(f"the moon is below the horizon (elevation {elevation:.1f} deg, phase "
+                         f"angle {phase:.0f} deg) at {params['date']} {params['time']}; choose "
+                         "another hour or moon/full")
+    illuminance = moon_illuminance_lx(phase, elevation, distance, extinction_mag)
+    return {"instant": instant, "moon_elevation_deg": elevation, "moon_azimuth_deg": azimuth,
+            "phase_angle_deg": phase, "illuminated_fraction": illuminated_fraction(phase),
+            "illuminance_normal_lx": illuminance,
+            "illuminance_horizontal_lx": illuminance * math.sin(math.radians(elevation)),
+            "calendar_note": instant.note, "julian_day": jd}

@@ -57,39 +57,4 @@ def overcast_luminance_map(height: int = MAP_HEIGHT) -> np.ndarray:
 class OvercastSource(Source):
     """The CIE overcast sky; ``illuminance_lx`` is the default horizontal illuminance."""
 
-    def to_mitsuba_sky(self, prim, matrix, info):
-        """(Mitsuba ``envmap`` dict, facts) for a light prim carrying this source."""
-        import mitsuba as mi
-
-        from abacus.daylight import sky_frame
-        from lightsim.mitsuba import spectra
-
-        attr = prim.GetAttribute("abacus:illuminance_lx")
-        time = prim.GetAttribute("abacus:time")
-        facts = {}
-        if attr and attr.HasAuthoredValue():
-            illuminance = float(attr.Get())
-        elif time and time.HasAuthoredValue():
-            from abacus.daylight import sky_parameters, sun_for_prim
-
-            instant, elevation, _ = sun_for_prim(prim, sky_parameters(prim))
-            illuminance = ies_cloudy_sky_illuminance_lx(elevation)
-            facts = {"sun_elevation_deg": elevation, "calendar_note": instant.note,
-                     "illuminance_from": "IES RP-21 (1984) cloudy sky, 0.3 + 21 sin h klx"}
-        else:
-            illuminance = float(self.illuminance_lx)
-        zenith = zenith_luminance_cd_m2(illuminance)
-        relative = overcast_luminance_map()
-        rgb = np.repeat(relative[:, :, None], 3, axis=2).astype(np.float32)
-        # The map's own horizontal illuminance, integrated exactly as sampled, so that the
-        # discretisation does not bias E_h.
-        theta = (np.arange(relative.shape[0]) + 0.5) / relative.shape[0] * np.pi
-        d_theta = np.pi / relative.shape[0]
-        sampled = 2 * np.pi * np.sum(relative[:, 0] * np.cos(theta).clip(0) * np.sin(theta)) \
-            * d_theta
-        scale = illuminance / sampled / spectra.LUMINANCE_PER_FILM_Y
-        _, _, _, to_world = sky_frame(prim, info, "envmap")
-        emitter = {"type": "envmap", "bitmap": mi.Bitmap(rgb), "scale": float(scale),
-                   "to_world": to_world}
-        return emitter, {"horizontal_illuminance_lx": illuminance,
-                         "zenith_luminance_cd_m2": zenith, **facts}
+    sky_model = "overcast"

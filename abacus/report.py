@@ -4,7 +4,6 @@ photopic V(lambda) and scotopic V'(lambda) curves."""
 from __future__ import annotations
 
 import io
-import os
 
 __all__ = ["table_row", "TABLE_HEADER", "spd_csv", "plot_spds"]
 
@@ -27,34 +26,33 @@ def table_row(source) -> tuple[str, ...]:
 
 def spd_csv(source) -> str:
     """``wavelength_nm,relative_power`` rows, 360-830 nm in 1 nm steps, peak 1."""
-    from lightsim.mitsuba import spectra
+    from abacus.colorimetry import WAVELENGTHS_NM, on_grid
 
-    values = spectra.sd_to_array(source.spd)
+    values = on_grid(source.spd, "edge")
     values = values / values.max()
     out = io.StringIO()
     out.write(f"# {source.name}: relative spectral power; {source.provenance}\n")
     out.write("wavelength_nm,relative_power\n")
-    for wavelength, value in zip(spectra.WAVELENGTHS_NM, values):
+    for wavelength, value in zip(WAVELENGTHS_NM, values):
         out.write(f"{wavelength:.0f},{value:.6g}\n")
     return out.getvalue()
 
 
-def plot_spds(sources, path: str | os.PathLike) -> None:
-    """Relative SPDs (each peak 1) with V(lambda) and V'(lambda) overlaid, written as PNG."""
+def plot_spds(sources):
+    """A matplotlib figure of relative SPDs (each peak 1) with V(lambda) and V'(lambda)
+    overlaid; the caller saves it (``figure.savefig(path)``) and closes it."""
     import colour
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from lightsim.atomic import atomic_path
-    from lightsim.mitsuba import spectra
+    from abacus.colorimetry import WAVELENGTHS_NM, on_grid
 
-    wavelengths = spectra.WAVELENGTHS_NM
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=120)
     for source in sources:
-        values = spectra.sd_to_array(source.spd)
-        ax.plot(wavelengths, values / values.max(), lw=2, label=source.name)
+        values = on_grid(source.spd, "edge")
+        ax.plot(WAVELENGTHS_NM, values / values.max(), lw=2, label=source.name)
     photopic = colour.colorimetry.SDS_LEFS_PHOTOPIC["CIE 1924 Photopic Standard Observer"]
     scotopic = colour.colorimetry.SDS_LEFS_SCOTOPIC["CIE 1951 Scotopic Standard Observer"]
     ax.plot(photopic.wavelengths, photopic.values, "k--", lw=1, label="V(λ) photopic")
@@ -66,6 +64,4 @@ def plot_spds(sources, path: str | os.PathLike) -> None:
     ax.legend(fontsize=8, loc="upper left")
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    with atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, format="png")
-    plt.close(fig)
+    return fig

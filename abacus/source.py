@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -70,6 +71,10 @@ class Source:
     flame_diameter_m: float | None = None
     parameters: dict = field(default_factory=dict)
 
+    sky_model: ClassVar[str | None] = None
+    """``sunsky``, ``overcast`` or ``moon`` for the sources whose light depends on a site, date
+    and hour (rendered by ``lightsim.mitsuba.sky``); None for the others."""
+
     # -- derived ----------------------------------------------------------------------------
     def colorimetry(self) -> dict:
         """CCT, Duv, Ra, TM-30 Rf/Rg, S/P ratio and LER, computed from ``spd``."""
@@ -97,78 +102,6 @@ class Source:
             if value is not None:
                 return key, float(value)
         raise ValueError(f"{self.name} has no photometric quantity")
-
-    # -- rendering --------------------------------------------------------------------------
-    def sphere_radiance(self, radius_m: float) -> np.ndarray:
-        """Spectral radiance (W m^-2 sr^-1 nm^-1 on lightsim's grid) of a Lambertian sphere of
-        ``radius_m`` that gives this source's intensity (or flux) exactly."""
-        from lightsim.mitsuba import spectra
-
-        quantity, value = self.photometric()
-        if quantity == "luminous_intensity_cd":
-            luminance = value / (math.pi * radius_m**2)
-        elif quantity == "luminous_flux_lm":
-            luminance = value / (4 * math.pi**2 * radius_m**2)
-        else:
-            raise ValueError(f"{self.name} is a distant source (lx), not an emitter with a size")
-        return spectra.scaled_to_luminance(spectra.sd_to_array(self.spd), luminance)
-
-    def to_mitsuba(self, position=(0.0, 0.0, 0.0), direction=(0.0, -1.0, 0.0),
-                   point: bool = False) -> dict:
-        """A Mitsuba emitter (or emitting shape) dict, photometrically exact.
-
-        Flames and lamps become a sphere of the flame's horizontal projected area centred at
-        ``position`` (metres; the flame centre), or a ``point`` of the same intensity; distant
-        sources a ``directional`` emitter travelling along ``direction`` with their illuminance.
-        """
-        from lightsim.mitsuba import spectra
-
-        quantity, value = self.photometric()
-        shape = spectra.sd_to_array(self.spd)
-        if quantity == "illuminance_lx":
-            return {"type": "directional", "direction": [float(c) for c in direction],
-                    "irradiance": spectra.mitsuba_spectrum(spectra.scaled_to_luminance(shape,
-                                                                                       value))}
-        if point:
-            intensity = value if quantity == "luminous_intensity_cd" else value / (4 * math.pi)
-            return {"type": "point", "position": [float(c) for c in position],
-                    "intensity": spectra.mitsuba_spectrum(
-                        spectra.scaled_to_luminance(shape, intensity))}
-        radius = equivalent_sphere_radius_m(self.geometry)
-        return {"type": "sphere", "center": [float(c) for c in position], "radius": radius,
-                "bsdf": {"type": "diffuse", "reflectance": 0.0},
-                "emitter": {"type": "area",
-                            "radiance": spectra.mitsuba_spectrum(self.sphere_radiance(radius))}}
-
-    def author_usd_light(self, stage, path: str, position=(0.0, 0.0, 0.0)):
-        """Author a UsdLux prim carrying ``abacus:source`` for this entry.
-
-        Flames and lamps: a SphereLight of the flame's equivalent radius, centred the flame's
-        height above ``position`` (the wick, in stage units). Distant sources: a DistantLight
-        pointing down. Daylight: a DomeLight. Returns the prim.
-        """
-        from pxr import Sdf, UsdGeom, UsdLux
-
-        metres = UsdGeom.GetStageMetersPerUnit(stage) if UsdGeom.StageHasAuthoredMetersPerUnit(
-            stage) else 0.01
-        if self.kind == "daylight":
-            light = UsdLux.DomeLight.Define(stage, path)
-        elif hasattr(self, "to_mitsuba_sky") or self.photometric()[0] == "illuminance_lx":
-            light = UsdLux.DistantLight.Define(stage, path)
-            light.CreateAngleAttr(0.53)
-            UsdGeom.XformCommonAPI(light).SetRotate((-90.0, 0.0, 0.0) if
-                                                    str(UsdGeom.GetStageUpAxis(stage)) == "Y"
-                                                    else (0.0, 0.0, 0.0))
-        else:
-            light = UsdLux.SphereLight.Define(stage, path)
-            light.CreateRadiusAttr(equivalent_sphere_radius_m(self.geometry) / metres)
-            up = 1 if str(UsdGeom.GetStageUpAxis(stage)) == "Y" else 2
-            centre = [float(c) for c in position]
-            centre[up] += self.geometry.get("centre_above_wick_mm", 0.0) / 1000.0 / metres
-            UsdGeom.XformCommonAPI(light).SetTranslate(tuple(centre))
-        light.GetPrim().CreateAttribute("abacus:source", Sdf.ValueTypeNames.String).Set(
-            self.name)
-        return light.GetPrim()
 
     def to_json(self) -> dict:
         """JSON-ready record: the entry, its photometric quantity and derived colorimetry."""

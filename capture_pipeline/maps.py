@@ -226,7 +226,8 @@ def _read_exr(path: Path, name: str, spec: MapSpec, dtype=np.float64):
             text = exr.header().get(KEY)    # the header dict lives only while the file is open
             data = {k: v.pixels for k, v in exr.channels().items()}   # arrays own their data
     except Exception as error:  # OpenEXR raises bare exceptions for corrupt files
-        raise MapError(f"{path}: not a readable EXR ({error})") from None
+        raise MapError(f"{path}: not a readable EXR, damaged or cut short? (OpenEXR: {error})"
+                       ) from None
     meta = json.loads(text) if text is not None else None
     if meta is not None and meta.get("map") != name:
         return None, meta                   # read_map names the map it holds

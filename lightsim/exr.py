@@ -137,7 +137,8 @@ def read_vision_exr(path: str | os.PathLike, required=("X", "Y", "Z", "scotopic.
     try:
         channels, header = read_render_exr(path)
     except Exception as error:  # the OpenEXR bindings raise bare exceptions
-        raise SceneError(f"not a readable EXR: {error}", file=str(path)) from None
+        raise SceneError(f"not a readable EXR, damaged or cut short? (OpenEXR: {error})",
+                         file=str(path)) from None
     missing = [c for c in required if c not in channels]
     if missing:
         raise SceneError(f"missing channel(s) {missing}; render the scene with lightsim render "

@@ -275,8 +275,10 @@ def _painting(stage, root, name, spec, looks, frame_material, asset=None):
 
 def _candle(stage, path, base, looks_wax, looks_brass, stick_height=0.25):
     """Candlestick, candle and flame (the abacus entry's SphereLight above the wick)."""
-    import abacus
     from pxr import UsdGeom
+
+    import abacus
+    from scenes.lights import author_light
 
     x, y, z = base
     UsdGeom.Xform.Define(stage, path)
@@ -285,8 +287,8 @@ def _candle(stage, path, base, looks_wax, looks_brass, stick_height=0.25):
     wax_h = 0.20
     _box(stage, f"{path}/Wax", (x, y + stick_height + wax_h / 2, z), (0.022, wax_h, 0.022),
          looks_wax)
-    abacus.get("candle/beeswax").author_usd_light(stage, f"{path}/Flame",
-                                                  (x, y + stick_height + wax_h, z))
+    author_light(stage, f"{path}/Flame", abacus.get("candle/beeswax"),
+                 (x, y + stick_height + wax_h, z))
 
 
 def _sky(stage, source, **attributes):
@@ -323,43 +325,47 @@ def _candles(stage, props):
 
 def _torches(stage, props):
     """Two white wax torches held in wall brackets on the side walls, near the portrait."""
-    import abacus
     from pxr import UsdGeom
+
+    import abacus
+    from scenes.lights import author_light
 
     w, d = ROOM["width_m"] / 2, ROOM["depth_m"] / 2
     for i, x in enumerate((-w + 0.15, w - 0.15)):
         base = f"/Camerino/Lights/Torch{i}"
         UsdGeom.Xform.Define(stage, base)
         _box(stage, f"{base}/Shaft", (x, 1.6, -d + 1.2), (0.05, 0.6, 0.05), props["wax"])
-        abacus.get("torch/beeswax").author_usd_light(stage, f"{base}/Flame",
-                                                     (x, 1.9, -d + 1.2))
+        author_light(stage, f"{base}/Flame", abacus.get("torch/beeswax"), (x, 1.9, -d + 1.2))
 
 
 def _oil_lamps(stage, props):
     """Three olive-oil lamps on the credenza."""
-    import abacus
     from pxr import UsdGeom
+
+    import abacus
+    from scenes.lights import author_light
 
     d = ROOM["depth_m"] / 2
     for i, x in enumerate((-0.6, 0.0, 0.6)):
         base = f"/Camerino/Lights/Lamp{i}"
         UsdGeom.Xform.Define(stage, base)
         _box(stage, f"{base}/Body", (x, 0.93, -d + 0.3), (0.12, 0.06, 0.07), props["brass"])
-        abacus.get("lamp/olive-oil").author_usd_light(stage, f"{base}/Flame",
-                                                      (x + 0.07, 0.96, -d + 0.3))
+        author_light(stage, f"{base}/Flame", abacus.get("lamp/olive-oil"),
+                     (x + 0.07, 0.96, -d + 0.3))
 
 
 def _museum(stage, props):
     """Two ceiling spots of 3000 K LEDs aimed at the portrait (a museum installation)."""
     import abacus
+    from scenes.lights import author_light
     from pxr import UsdLux
 
     d, h = ROOM["depth_m"] / 2, ROOM["height_m"]
     target = (0.0, PAINTINGS["Alfonso"]["centre_height_m"], -d)
     for i, x in enumerate((-0.8, 0.8)):
         position = (x, h - 0.4, -d + 1.6)
-        prim = abacus.get("led/museum-spot-3000k").author_usd_light(
-            stage, f"/Camerino/Lights/Spot{i}", position)
+        prim = author_light(stage, f"/Camerino/Lights/Spot{i}",
+                            abacus.get("led/museum-spot-3000k"), position)
         light = UsdLux.SphereLight(prim)
         light.CreateTreatAsPointAttr(True)
         UsdLux.ShapingAPI.Apply(prim).CreateShapingConeAngleAttr(18.0)

@@ -7,8 +7,10 @@ import pytest
 
 import abacus
 from lightsim.mitsuba import spectra
+from lightsim.mitsuba.sources import source_emitter
 from lightsim.mitsuba.variant import mitsuba
 from lightsim.render import RenderSettings, render_xyz
+from scenes.lights import author_light
 from tests.test_analytic import RHO, _plane_scene
 
 
@@ -52,9 +54,9 @@ def test_luminous_intensity_round_trip(name):
     """E d^2 measured below the flame sphere equals the entry's cd within 2%."""
     source = abacus.get(name)
     distance = 1.5
-    measured = _illuminance_below(source.to_mitsuba(), distance) * distance**2
+    measured = _illuminance_below(source_emitter(source), distance) * distance**2
     assert measured == pytest.approx(source.luminous_intensity_cd, rel=0.02)
-    point = _illuminance_below(source.to_mitsuba(point=True), distance, spp=64) * distance**2
+    point = _illuminance_below(source_emitter(source, point=True), distance, spp=64) * distance**2
     assert point == pytest.approx(source.luminous_intensity_cd, rel=0.01)
 
 
@@ -67,25 +69,25 @@ def test_luminous_flux_round_trip(name, distance):
     (r/d)^2 falls near 1e-6 (a 5 mm source at 3 m), 1 - cos(theta_max) loses a few per cent.
     The distances here keep (r/d)^2 above 1e-4."""
     source = abacus.get(name)
-    measured = _illuminance_below(source.to_mitsuba(), distance) * distance**2 * 4 * math.pi
+    measured = _illuminance_below(source_emitter(source), distance) * distance**2 * 4 * math.pi
     assert measured == pytest.approx(source.luminous_flux_lm, rel=0.02)
 
 
 @pytest.mark.parametrize("name, lux", [("moon/full", 0.1), ("illuminant/D@4500", 1000.0)])
 def test_distant_entry_round_trip(name, lux):
     source = abacus.get(name)
-    assert _illuminance_below(source.to_mitsuba(), 1.0, spp=64) == pytest.approx(lux, rel=0.01)
+    assert _illuminance_below(source_emitter(source), 1.0, spp=64) == pytest.approx(lux, rel=0.01)
 
 
 def test_usd_helper_authors_a_light_the_translator_renders_exactly(tmp_path):
-    """author_usd_light puts the flame centre above the wick; E d^2 below it is the entry's cd."""
+    """author_light puts the flame centre above the wick; E d^2 below it is the entry's cd."""
     from pxr import Usd, UsdGeom
 
     path = tmp_path / "candle.usda"
     stage, scale = _plane_scene(path, meters_per_unit=0.01, camera_height_m=0.3, view_m=0.005)
     source = abacus.get("candle/beeswax")
     wick_height_m = 0.6
-    prim = source.author_usd_light(stage, "/World/Candle", (0.0, wick_height_m * scale, 0.0))
+    prim = author_light(stage, "/World/Candle", source, (0.0, wick_height_m * scale, 0.0))
     stage.Save()
     centre = UsdGeom.Xformable(prim).ComputeLocalToWorldTransform(
         Usd.TimeCode.Default()).ExtractTranslation()
@@ -149,7 +151,7 @@ def test_vision_channels_carry_the_source_s_p_ratio(tmp_path):
 
     path = tmp_path / "candle_sp.usda"
     stage, _ = _plane_scene(path, camera_height_m=0.2, view_m=0.01)
-    abacus.get("candle/beeswax").author_usd_light(stage, "/World/Candle", (0.0, 0.5, 0.0))
+    author_light(stage, "/World/Candle", abacus.get("candle/beeswax"), (0.0, 0.5, 0.0))
     stage.Save()
     channels, _ = render_channels(path, settings=RenderSettings(spp=256, resolution=(8, 8),
                                                                 rfilter="box"))

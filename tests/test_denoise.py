@@ -38,6 +38,7 @@ def room(tmp_path_factory):
     noisy (128 spp), and a reference of the same view (1024 spp). (The flame patch makes this
     room converge fast: these sample counts keep the renders as noisy as the camerino's.)"""
     import abacus
+    from scenes.lights import author_light
 
     folder = tmp_path_factory.mktemp("denoise")
     path = folder / "room.usda"
@@ -58,7 +59,7 @@ def room(tmp_path_factory):
         _quad(stage, f"/World/Paintings/{name}", [(x0, 0.8, -1.99), (x0 + 0.9, 0.8, -1.99),
                                                   (x0 + 0.9, 1.6, -1.99), (x0, 1.6, -1.99)],
               material, painting=True)
-    abacus.get("candle/beeswax").author_usd_light(stage, "/World/Candle", (0.0, 0.4, 1.7))
+    author_light(stage, "/World/Candle", abacus.get("candle/beeswax"), (0.0, 0.4, 1.7))
     ub.camera(stage, "/World/Camera", (0, 1.5, 1.2), focal=20.0)
     stage.Save()
     noisy = render_scene(path, folder / "noisy", settings=RenderSettings(

@@ -7,6 +7,7 @@ import math
 import pytest
 
 import abacus
+from scenes.lights import author_light
 from abacus.moonlight import (illuminated_fraction, moon_illuminance_lx, moon_position,
                               phase_angle_deg)
 from abacus.solar_position import julian_day
@@ -63,7 +64,7 @@ def test_moon_of_a_date_through_the_renderer(tmp_path):
 
     path = tmp_path / "moon.usda"
     stage, _ = _plane_scene(path, camera_height_m=0.3, view_m=0.05)
-    prim = abacus.get("moon/night").author_usd_light(stage, "/World/Moon")
+    prim = author_light(stage, "/World/Moon", abacus.get("moon/night"))
     assert prim.GetTypeName() == "DistantLight"
     for key, value in (("date", "1572-06-16"), ("time", "second hour of the night")):
         prim.CreateAttribute(f"abacus:{key}", Sdf.ValueTypeNames.String).Set(value)

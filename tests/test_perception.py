@@ -94,6 +94,7 @@ def candle_render(tmp_path_factory):
 
     import abacus
     from lightsim.render import RenderSettings, render_scene
+    from scenes.lights import author_light
 
     folder = tmp_path_factory.mktemp("patches")
     path = folder / "patches.usda"
@@ -109,7 +110,7 @@ def candle_render(tmp_path_factory):
         mesh.CreateFaceVertexIndicesAttr([0, 1, 2, 3])
         mesh.CreateSubdivisionSchemeAttr("none")
         UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
-    abacus.get("candle/beeswax").author_usd_light(stage, "/World/Candle", (0.0, -0.2, 0.3))
+    author_light(stage, "/World/Candle", abacus.get("candle/beeswax"), (0.0, -0.2, 0.3))
     ub.camera(stage, "/World/Camera", (0, 0, 1.0), focal=50.0)
     stage.Save()
     result = render_scene(path, folder / "out", settings=RenderSettings(

@@ -133,6 +133,15 @@ def work(tmp_path_factory):
                    truncated_frame):
         _rig_variant(root, change.__name__, change)
     (bad / "nan_K.txt").write_text("nan 0 8\n0 100 8\n0 0 1\n")
+    for name, lights in (("zero_lights", "0 0 0\n" * 4), ("nan_lights", "0 0 1\nnan 0 1\n"
+                                                                     "0 1 1\n1 0 1\n")):
+        folder = bad / name                 # a DiLiGenT-layout folder, wrong in its lights
+        folder.mkdir()
+        for k in range(4):
+            shutil.copy(frames / f"{k:03d}.png", folder / f"{k:03d}.png")
+        (folder / "filenames.txt").write_text("".join(f"{k:03d}.png\n" for k in range(4)))
+        (folder / "light_directions.txt").write_text(lights)
+        (folder / "light_intensities.txt").write_text("1 1 1\n" * 4)
     (bad / "file_out").write_text("a file where a folder is wanted")
     return root
 
@@ -318,6 +327,10 @@ CASES = {
                         "0"], "--materials"),
     "ps-memory-text": (["capture", "ps", RIG, "--out", NEW, "--memory", "plenty"], "--memory"),
     "ps-out-is-file": (["capture", "ps", RIG, "--out", f"{B}/file_out"], "file_out"),
+    "ps-zero-lights": (["capture", "ps", f"{B}/zero_lights", "--out", NEW],
+                       "light_directions.txt"),
+    "ps-nan-lights": (["capture", "ps", f"{B}/nan_lights", "--out", NEW],
+                      "light_directions.txt"),
     # calibrate-lights, colour
     "lights-truncated-jpeg": (["capture", "calibrate-lights", f"{B}/truncated.jpg", "--out",
                                f"{NEW}/l.txt", "--circle", "32", "32", "20"], "truncated.jpg"),

@@ -18,15 +18,39 @@ def diligent_layout(folder) -> dict:
         if not (folder / name).is_file():
             raise ValueError(f"{folder}: {name} is missing (DiLiGenT layout)")
     names = (folder / "filenames.txt").read_text().split()
-    lights = np.loadtxt(folder / "light_directions.txt").reshape(-1, 3)
-    intensities = np.loadtxt(folder / "light_intensities.txt").reshape(-1, 3)
+    lights = _rows_of_three(folder / "light_directions.txt")
+    intensities = _rows_of_three(folder / "light_intensities.txt")
     if not len(names) == len(lights) == len(intensities):
         raise ValueError(f"{folder}: {len(names)} images, {len(lights)} directions and "
                          f"{len(intensities)} intensities; they must match")
+    norms = np.linalg.norm(lights, axis=1)
+    if (norms < 1e-6).any():
+        raise ValueError(f"{folder / 'light_directions.txt'}: line(s) "
+                         f"{(np.nonzero(norms < 1e-6)[0] + 1).tolist()} are zero vectors; give each "
+                         "light's direction (x, y, z towards the camera)")
+    if (intensities <= 0).all(axis=1).any():
+        raise ValueError(f"{folder / 'light_intensities.txt'}: line(s) "
+                         f"{(np.nonzero((intensities <= 0).all(axis=1))[0] + 1).tolist()} have no "
+                         "positive intensity")
     mask_path = folder / "mask.png"
     return {"names": names, "folder": folder, "intensities": intensities,
-            "lights": lights / np.linalg.norm(lights, axis=1, keepdims=True),
+            "lights": lights / norms[:, None],
             "mask_path": mask_path if mask_path.is_file() else None}
+
+
+def _rows_of_three(path: Path) -> np.ndarray:
+    """(n, 3) finite numbers from a text file, or a ValueError naming the file."""
+    import warnings
+
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")         # an empty file: refused below
+            values = np.loadtxt(path, ndmin=2)
+    except ValueError as error:
+        raise ValueError(f"{path}: not rows of three numbers ({error})") from None
+    if values.size == 0 or values.shape[1] != 3 or not np.isfinite(values).all():
+        raise ValueError(f"{path}: needs one row of three finite numbers per image")
+    return values
 
 
 def read_diligent(folder) -> dict:

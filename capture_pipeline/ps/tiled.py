@@ -509,6 +509,10 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
                 maps["saturated"] = saturated
                 mask &= np.isfinite(maps["normals"]).all(axis=2)
         seconds = time.perf_counter() - t0
+        if not mask.any():
+            raise ValueError(f"{source.get('path', source['folder'])}: no pixel could be "
+                             "solved (every normal is undefined): are the lights' directions "
+                             "and the images of this capture?")
         mean_residual = float(maps["residual"][mask].mean())
         shadowed, saturated = maps["shadowed"], maps["saturated"]
         written = write_ps_maps(stage, maps, mask, layout_pitch_mm(source),

@@ -37,12 +37,16 @@ def _abacus_show(args) -> int:
 
 
 def _abacus_plot(args) -> int:
+    import matplotlib.pyplot as plt
+
     from abacus.report import plot_spds
     from lightsim.output import OutputSet
 
     sources = [source(name) for name in args.names]
     with OutputSet.for_files([args.out], args.force) as stage:
-        plot_spds(sources, stage / Path(args.out).name)
+        figure = plot_spds(sources)
+        figure.savefig(stage / Path(args.out).name, format="png")
+        plt.close(figure)
     print(args.out)
     return 0
 

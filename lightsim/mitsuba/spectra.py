@@ -22,6 +22,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from abacus.colorimetry import WAVELENGTHS_NM
 from abacus.photometry import K_M
 
 __all__ = [
@@ -39,10 +40,6 @@ __all__ = [
     "scaled_to_luminance",
     "mitsuba_spectrum",
 ]
-
-
-WAVELENGTHS_NM = np.arange(360.0, 831.0, 1.0)
-"""Wavelength grid of every spectrum handed to Mitsuba, nm (Mitsuba's visible range)."""
 
 
 @lru_cache(maxsize=1)
@@ -85,11 +82,9 @@ def luminance(radiance: np.ndarray) -> np.ndarray:
 
 def sd_to_array(sd) -> np.ndarray:
     """A colour ``SpectralDistribution`` sampled on ``WAVELENGTHS_NM`` (extrapolated flat)."""
-    import colour
+    from abacus.colorimetry import on_grid
 
-    sd = sd.copy()
-    sd.extrapolator_kwargs = {"method": "Constant", "left": None, "right": None}
-    return sd.align(colour.SpectralShape(360, 830, 1)).values.astype(np.float64)
+    return on_grid(sd, "edge")
 
 
 def luminance_of(sd) -> float:

@@ -231,8 +231,8 @@ class LightTranslator:
 
     def distant(self, prim, matrix):
         source = self._abacus(prim)
-        if source is not None and hasattr(source, "to_mitsuba_sky"):
-            return self._sky(prim, matrix, source)  # the Moon of a date: its own direction
+        if source is not None and source.sky_model is not None:
+            return self._sky(prim, source)  # the Moon of a date: its own direction
         rotation, _ = _frame(matrix)
         direction = -rotation[2]
         angle = float(self._attr(prim, "inputs:angle", 0.53))
@@ -255,15 +255,17 @@ class LightTranslator:
         return {"type": "directional", "direction": [float(c) for c in direction],
                 "irradiance": spectra.mitsuba_spectrum(irradiance)}
 
-    def _sky(self, prim, matrix, source):
-        emitter, facts = source.to_mitsuba_sky(prim, matrix, self.info)
+    def _sky(self, prim, source):
+        from lightsim.mitsuba.sources import sky_emitter
+
+        emitter, facts = sky_emitter(source, prim, self.info)
         self.report.append({"prim": str(prim.GetPath()), "mitsuba": emitter["type"], **facts})
         return emitter
 
     def dome(self, prim, matrix):
         source = self._abacus(prim)
-        if source is not None and hasattr(source, "to_mitsuba_sky"):
-            return self._sky(prim, matrix, source)
+        if source is not None and source.sky_model is not None:
+            return self._sky(prim, source)
         texture = prim.GetAttribute("inputs:texture:file")
         asset = texture.Get() if texture and texture.HasAuthoredValue() else None
         scalar = self._usd_luminance_scalar(prim, 1.0)
