@@ -14,8 +14,10 @@ def _integrate(args) -> int:
     from capture_pipeline.integration.io import integrate_files
 
     with input_errors():
-        report = integrate_files(args.normals, args.out, args.mask, args.K, args.method,
-                                 args.pixel_size, args.force, args.prior, args.prior_crossover)
+        report = integrate_files(args.normals, args.out, mask_path=args.mask, K_path=args.K,
+                                 method=args.method, pixel_size=args.pixel_size,
+                                 force=args.force, prior=args.prior,
+                                 crossover_px=args.prior_crossover)
     print(f"{args.out}/depth.exr: {report['method']}, {report['projection']}, "
           f"{report['pixels']} pixels in {report['seconds']:.2f} s")
     return 0
@@ -25,9 +27,10 @@ def _asset(args) -> int:
     from capture_pipeline.asset.painting import write_painting_asset
 
     with input_errors():
-        report = write_painting_asset(args.maps, args.out, args.support, args.size_mm,
-                                      args.ior, args.step, args.force, args.decimate,
-                                      args.panel_mm, args.tiff, args.title)
+        report = write_painting_asset(args.maps, args.out, support=args.support,
+                                      size_mm=args.size_mm, ior=args.ior, step=args.step,
+                                      force=args.force, decimate=args.decimate,
+                                      panel_mm=args.panel_mm, tiff=args.tiff, title=args.title)
     print(f"{args.out}/painting.usda\n{args.out}/painting.glb\n{report['vertices']} vertices, "
           f"{report['triangles']} triangles, ior {report['ior']}")
     return 0
@@ -42,8 +45,8 @@ def _run(args) -> int:
 
     try:
         with input_errors():
-            summary = run_session(args.session, args.out, args.force, sys.stderr.isatty(),
-                                  on_stage=said)
+            summary = run_session(args.session, args.out, force=args.force,
+                                  progress=sys.stderr.isatty(), on_stage=said)
     except KeyboardInterrupt:
         print(f"interrupted: finished stages are kept in {args.out}; run the same command "
               "again to resume", file=sys.stderr)
@@ -61,7 +64,7 @@ def _mosaic(args) -> int:
 
     with input_errors(), Progress(disable=not sys.stderr.isatty(), transient=True) as bar:
         task = bar.add_task("mosaic", total=None)
-        report = mosaic_files(args.tiles, args.out, args.force, memory=args.memory,
+        report = mosaic_files(args.tiles, args.out, force=args.force, memory=args.memory,
                               progress=lambda k, n, what: bar.update(
                                   task, completed=k, total=n, description=what))
     worst = max((s["delta_e2000"] for s in report["seams"]), default=float("nan"))
@@ -84,8 +87,10 @@ def _align(args) -> int:
 
     with input_errors(), Progress(disable=not sys.stderr.isatty(), transient=True) as bar:
         task = bar.add_task("point-to-plane ICP", total=None)
-        report = align_files(args.painting, args.frame, args.out, args.reference_distance or (),
-                             args.init, args.estimate_scale, args.frame_units, args.force,
+        report = align_files(args.painting, args.frame, args.out,
+                             references=args.reference_distance or (), init=args.init,
+                             estimate_scale=args.estimate_scale, frame_units=args.frame_units,
+                             force=args.force,
                              progress=lambda k, rms: bar.update(
                                  task, description=f"ICP iteration {k}: RMS {rms:.4f} mm"))
     print(f"{args.out}: RMS {report['rms_mm']:.4f} mm over {100 * report['overlap_kept']:.0f} % "
@@ -143,9 +148,11 @@ def _ps(args) -> int:
 
     try:
         with input_errors():
-            report = run_photometric_stereo(args.dataset, args.out, args.method, args.force,
-                                            args.flat, args.flat_mode, args.ior, args.memory,
-                                            sys.stderr.isatty(), args.materials)
+            report = run_photometric_stereo(args.dataset, args.out, method=args.method,
+                                            force=args.force, flat=args.flat,
+                                            flat_mode=args.flat_mode, ior=args.ior,
+                                            memory=args.memory, progress=sys.stderr.isatty(),
+                                            materials=args.materials)
     except KeyboardInterrupt:
         print(f"interrupted: finished bands are kept in {args.out}/.tiles; run the same "
               "command again to resume", file=sys.stderr)
@@ -188,8 +195,9 @@ def _colour_calibrate(args) -> int:
 
     with input_errors():
         corners = parse_corners(args.chart_corners) if args.chart_corners else None
-        report = calibrate_chart(args.image, args.out, args.report, corners, args.reference,
-                                 args.dark, args.flat, args.transfer, args.force)
+        report = calibrate_chart(args.image, args.out, args.report, corners=corners,
+                                 reference=args.reference, dark=args.dark, flat=args.flat,
+                                 transfer=args.transfer, force=args.force)
     chosen = report["delta_e2000"][report["chosen"]]
     print(f"{args.out}: {report['chosen']} ({report['linearisation']} linearisation), mean "
           f"CIEDE2000 {chosen['mean']:.3f}, leave-one-out {chosen['loo_mean']:.3f}; chart "
@@ -201,9 +209,10 @@ def _colour_apply(args) -> int:
     from capture_pipeline.colour.apply import apply_to_images
 
     with input_errors():
-        result = apply_to_images(args.profile, args.images, args.out, args.space, args.format,
-                                 sys.stderr.isatty(), args.resolution, args.dark, args.flat,
-                                 args.transfer, args.force)
+        result = apply_to_images(args.profile, args.images, args.out, space=args.space,
+                                 fmt=args.format, progress=sys.stderr.isatty(),
+                                 resolution=args.resolution, dark=args.dark, flat=args.flat,
+                                 transfer=args.transfer, force=args.force)
     for path in result["written"]:
         print(path)
     for line in result["warnings"]:

@@ -12,9 +12,10 @@ __all__ = ["add_commands"]
 def _tonemap(args) -> int:
     from lightsim.perception import tonemap_exr
 
-    parameters = tonemap_exr(args.exr, args.out, args.model, args.adaptation, args.region,
-                             args.display, args.acuity, denoise=not args.no_denoise,
-                             force=args.force)
+    parameters = tonemap_exr(args.exr, args.out, model=args.model,
+                             adaptation_cd_m2=args.adaptation, region=args.region,
+                             display=args.display, acuity=args.acuity,
+                             denoise=not args.no_denoise, force=args.force)
     adaptation = parameters["adaptation"]
     print(f"{args.out}: {parameters['model']} vision, adaptation "
           f"{adaptation['photopic_cd_m2']:.4g} cd/m^2 ({adaptation['region']})"
@@ -53,8 +54,8 @@ def _chart(args) -> int:
 def _compare(args) -> int:
     from lightsim.compare import compare_renders
 
-    summary = compare_renders(args.renders, args.out, args.labels, args.model, args.force,
-                              denoise=not args.no_denoise)
+    summary = compare_renders(args.renders, args.out, labels=args.labels, model=args.model,
+                              force=args.force, denoise=not args.no_denoise)
     for row in summary["hypotheses"]:
         difference = (f", CIEDE2000 vs {row['compared_with']} mean {row['de2000_mean']:.2f}"
                       if row["compared_with"] else "")

@@ -23,8 +23,9 @@ def _render(args) -> int:
                               max_depth=args.max_depth, rr_depth=args.rr_depth,
                               rr_threshold=args.rr_threshold or None, noise=noise,
                               time_budget_s=args.time_budget)
-    result = render_scene(args.scene, args.out, parse_variant_selections(args.variant),
-                          args.camera, settings, force=args.force, progress=True)
+    result = render_scene(args.scene, args.out, variants=parse_variant_selections(args.variant),
+                          camera=args.camera, settings=settings, force=args.force,
+                          progress=True)
     stats = result.record["luminance_cd_m2"]
     sampling = result.record["sampling"]
     print(f"{result.exr}\n{result.png}\n{result.json}")
@@ -91,8 +92,8 @@ def _validate(args) -> int:
                                   exposure_match=args.exposure_match,
                                   diffuse_model=args.diffuse_model)
     report = validate_scene(args.target, args.candidate, args.out,
-                            parse_variant_selections(args.variant), args.camera, settings,
-                            force=args.force, progress=sys.stderr.isatty())
+                            variants=parse_variant_selections(args.variant), camera=args.camera,
+                            settings=settings, force=args.force, progress=sys.stderr.isatty())
     for name, truth in report["ground_truths"].items():
         de = truth["delta_e2000"]
         print(f"{name:>6}: CIEDE2000 mean {de['mean']:.3f}, p95 {de['p95']:.3f}; HDR-FLIP mean "
