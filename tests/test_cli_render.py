@@ -15,17 +15,7 @@ from tests import usd_builders as ub
 
 
 def _lit_plane(path):
-    from pxr import UsdGeom, UsdLux
-
-    stage = ub.new_stage(path)
-    material, _ = ub.preview_material(stage, "/World/Looks/Matte", diffuse=(0.5,) * 3, ior=1.0)
-    ub.plane(stage, "/World/Plane", 2.0, material=material)
-    light = UsdLux.SphereLight.Define(stage, "/World/Light")
-    light.CreateRadiusAttr(0.05)
-    light.CreateIntensityAttr(1000.0)
-    UsdGeom.XformCommonAPI(light).SetTranslate((0, 1, 0))
-    ub.look_down_camera(stage, 0.5, aperture_units=1.0)
-    return stage
+    return ub.lit_plane(ub.new_stage(path))
 
 
 @pytest.fixture

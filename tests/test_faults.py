@@ -8,7 +8,6 @@ signals, the lock and the file-size limit act on a process as a user's would.
 from __future__ import annotations
 
 import json
-import os
 import resource
 import signal
 import subprocess
@@ -28,7 +27,7 @@ LONG_SPP = "65536"      # far more than a test waits for: the signal always come
 
 def _textured_plane(path: Path, texture: Path, value: int) -> None:
     from PIL import Image
-    from pxr import Sdf, UsdGeom, UsdLux, UsdShade
+    from pxr import Sdf, UsdShade
 
     Image.fromarray(np.full((4, 4, 3), value, np.uint8)).save(texture)
     stage = ub.new_stage(path)
@@ -38,13 +37,7 @@ def _textured_plane(path: Path, texture: Path, value: int) -> None:
     tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(f"./{texture.name}")
     tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
     shader.GetInput("diffuseColor").ConnectToSource(tex.ConnectableAPI(), "rgb")
-    ub.plane(stage, "/World/Plane", 2.0, material=material, st=True)
-    light = UsdLux.SphereLight.Define(stage, "/World/Light")
-    light.CreateRadiusAttr(0.05)
-    light.CreateIntensityAttr(1000.0)
-    UsdGeom.XformCommonAPI(light).SetTranslate((0, 1, 0))
-    ub.look_down_camera(stage, 0.5, aperture_units=1.0)
-    stage.Save()
+    ub.lit_plane(stage, material, st=True).Save()
 
 
 @pytest.fixture

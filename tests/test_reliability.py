@@ -9,7 +9,6 @@ bug), and no file under the working folder was created, changed or removed.
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import json
 import shutil
@@ -20,20 +19,6 @@ import pytest
 
 from lightsim.cli import main
 from tests import usd_builders as ub
-
-
-def _lit_plane(path):
-    from pxr import UsdGeom, UsdLux
-
-    stage = ub.new_stage(path)
-    material, _ = ub.preview_material(stage, "/World/Looks/Matte", diffuse=(0.5,) * 3, ior=1.0)
-    ub.plane(stage, "/World/Plane", 2.0, material=material)
-    light = UsdLux.SphereLight.Define(stage, "/World/Light")
-    light.CreateRadiusAttr(0.05)
-    light.CreateIntensityAttr(1000.0)
-    UsdGeom.XformCommonAPI(light).SetTranslate((0, 1, 0))
-    ub.look_down_camera(stage, 0.5, aperture_units=1.0)
-    stage.Save()
 
 
 def _rig_variant(root: Path, name: str, change) -> str:
@@ -49,7 +34,7 @@ def _rig_variant(root: Path, name: str, change) -> str:
 def work(tmp_path_factory):
     """Valid inputs made by the commands themselves, and bad files made from them."""
     root = tmp_path_factory.mktemp("reliability")
-    _lit_plane(root / "plane.usda")
+    ub.lit_plane(ub.new_stage(root / "plane.usda")).Save()
     assert main(["render", str(root / "plane.usda"), "--out", str(root / "render"), "--spp", "4",
                  "--resolution", "8x6"]) == 0
     assert main(["capture", "synthesize", "--out", str(root / "session"), "--size", "16",
@@ -81,7 +66,7 @@ def work(tmp_path_factory):
     channels, header = read_render_exr(root / "render" / "plane.exr")
     xyz = np.full(channels["Y"].shape + (3,), np.nan, np.float32)
     write_render_exr(bad / "nan.exr", xyz, json.loads(header["lightsim:provenance"]))
-    from capture_pipeline.maps import KEY, MAPS, _write_exr, read_map
+    from capture_pipeline.maps import MAPS, _write_exr, read_map
 
     def nan_map(source, target, name):          # the contract writes NaN as 0: bypass it
         values, meta = read_map(source, name)
@@ -416,9 +401,9 @@ def _float_ok(low=None, high=None, low_open=False, high_open=False):
             value = float(text)
         except ValueError:
             return False
-        return (np.isfinite(value) and (low is None or value > low or (not low_open and
-                                                                       value == low))
-                and (high is None or value < high or (not high_open and value == high)))
+        above = low is None or value > low or (not low_open and value == low)
+        below = high is None or value < high or (not high_open and value == high)
+        return bool(np.isfinite(value) and above and below)
     return ok
 
 
@@ -474,7 +459,6 @@ def test_generated_bad_numbers_are_refused_at_the_door(index, work, capsys):
     """Property (hypothesis): any text outside an option's range makes the command exit 2
     naming the option, before any work, with no file written."""
     from hypothesis import HealthCheck, given, settings
-    from hypothesis import strategies as st
 
     argv, option, _, allowed = OPTIONS[index]
     new = work / f"new_generated_{index}"
@@ -495,4 +479,3 @@ def test_generated_bad_numbers_are_refused_at_the_door(index, work, capsys):
         assert _snapshot(work) == before
 
     refused()
-    assert st is not None

@@ -83,3 +83,19 @@ def write_png(path: Path, rgb01: np.ndarray):
     from PIL import Image
 
     Image.fromarray(np.round(np.clip(rgb01, 0, 1) * 255).astype(np.uint8), "RGB").save(path)
+
+
+def lit_plane(stage, material=None, st=False):
+    """A 4-unit plane (a matte grey one unless ``material``), a 1000-cd sphere light 1 unit
+    above it and an orthographic camera looking down: the closed-form scene of many tests."""
+    from pxr import UsdGeom, UsdLux
+
+    if material is None:
+        material, _ = preview_material(stage, "/World/Looks/Matte", diffuse=(0.5,) * 3, ior=1.0)
+    plane(stage, "/World/Plane", 2.0, material=material, st=st)
+    light = UsdLux.SphereLight.Define(stage, "/World/Light")
+    light.CreateRadiusAttr(0.05)
+    light.CreateIntensityAttr(1000.0)
+    UsdGeom.XformCommonAPI(light).SetTranslate((0, 1, 0))
+    look_down_camera(stage, 0.5, aperture_units=1.0)
+    return stage

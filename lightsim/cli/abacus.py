@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
-from lightsim.cli.arguments import number, source
+from lightsim.cli.arguments import number, source, write_or_print
 from lightsim.errors import SceneError
 
 __all__ = ["add_commands"]
@@ -54,16 +53,7 @@ def _abacus_plot(args) -> int:
 def _abacus_export(args) -> int:
     from abacus.report import spd_csv
 
-    text = spd_csv(source(args.name))
-    if args.out:
-        from lightsim.atomic import write_text_atomic
-        from lightsim.output import OutputSet
-
-        with OutputSet.for_files([args.out], args.force) as stage:
-            write_text_atomic(stage / Path(args.out).name, text)
-        print(args.out)
-    else:
-        sys.stdout.write(text)
+    write_or_print(spd_csv(source(args.name)), args.out, args.force)
     return 0
 
 

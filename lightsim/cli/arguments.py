@@ -10,7 +10,7 @@ import math
 from lightsim.errors import SceneError
 
 __all__ = ["count", "number", "fraction", "seconds", "resolution", "memory", "input_errors",
-           "source"]
+           "source", "write_or_print"]
 
 
 def count(minimum: int = 1, maximum: int | None = None):
@@ -123,3 +123,20 @@ def source(name: str):
         return abacus.get(name)
     except (KeyError, ValueError) as error:
         raise SceneError(error.args[0]) from None
+
+
+def write_or_print(text: str, out, force: bool) -> None:
+    """``text`` into the file ``out`` (an output set of one: refused if it exists without
+    ``force``) and its name printed; to standard output when ``out`` is None."""
+    import sys
+    from pathlib import Path
+
+    if not out:
+        sys.stdout.write(text)
+        return
+    from lightsim.atomic import write_text_atomic
+    from lightsim.output import OutputSet
+
+    with OutputSet.for_files([out], force) as stage:
+        write_text_atomic(stage / Path(out).name, text)
+    print(out)

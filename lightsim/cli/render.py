@@ -5,7 +5,8 @@ from __future__ import annotations
 import json
 import sys
 
-from lightsim.cli.arguments import count, fraction, input_errors, number, resolution, seconds
+from lightsim.cli.arguments import (count, fraction, input_errors, number, resolution, seconds,
+                                    write_or_print)
 from lightsim.errors import SceneError
 
 __all__ = ["add_commands"]
@@ -70,17 +71,7 @@ def _validate(args) -> int:
 
         with input_errors():
             source = shader_source(args.lang)
-        if args.out:
-            from pathlib import Path
-
-            from lightsim.atomic import write_text_atomic
-            from lightsim.output import OutputSet
-
-            with OutputSet.for_files([args.out], args.force) as stage:
-                write_text_atomic(stage / Path(args.out).name, source)
-            print(args.out)
-        else:
-            sys.stdout.write(source)
+        write_or_print(source, args.out, args.force)
         return 0
     if not args.candidate or not args.out:
         raise SceneError("lightsim validate SCENE needs --candidate IMAGE|builtin and --out DIR")
