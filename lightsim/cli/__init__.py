@@ -81,6 +81,11 @@ def main(argv: list[str] | None = None) -> int:
     except (InputError, OutputExistsError) as error:
         print(f"lightsim: error: {error}", file=sys.stderr)
         return EXIT_BAD_INPUT
+    except BrokenPipeError:         # `lightsim abacus list | head`: the reader has gone
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except OSError as error:        # an --out that is a file, read-only, full, under /proc...
         if args.debug:
             raise

@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-from lightsim.cli.arguments import number, source, write_or_print
+from lightsim.cli.arguments import number, print_record, source, write_or_print
 from lightsim.errors import SceneError
 
 __all__ = ["add_commands"]
@@ -27,11 +26,7 @@ def _abacus_list(args) -> int:
 
 def _abacus_show(args) -> int:
     record = source(args.name).to_json()
-    if args.json:
-        print(json.dumps(record, indent=2, sort_keys=True))
-    else:
-        for key, value in record.items():
-            print(f"{key:>22}: {value}")
+    print_record(record, args.json, sort_keys=True)
     return 0
 
 
@@ -83,13 +78,8 @@ def _abacus_sun(args) -> int:
               "moon_azimuth_deg": round(moon_azimuth, 3),
               "moon_illuminated_fraction": round(illuminated_fraction(phase), 3),
               "moonlight_normal_lx": round(moonlight, 5)}
-    if args.json:
-        print(json.dumps(record, indent=2))
-    else:
-        for key, value in record.items():
-            print(f"{key:>18}: {value}")
+    print_record(record, args.json)
     return 0
-
 
 
 def add_commands(commands) -> None:

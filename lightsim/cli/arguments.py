@@ -10,7 +10,7 @@ import math
 from lightsim.errors import SceneError
 
 __all__ = ["count", "number", "fraction", "seconds", "resolution", "memory", "input_errors",
-           "source", "write_or_print"]
+           "print_record", "source", "write_or_print"]
 
 
 def count(minimum: int = 1, maximum: int | None = None):
@@ -140,3 +140,15 @@ def write_or_print(text: str, out, force: bool) -> None:
     with OutputSet.for_files([out], force) as stage:
         write_text_atomic(stage / Path(out).name, text)
     print(out)
+
+
+def print_record(record: dict, as_json: bool, sort_keys: bool = False) -> None:
+    """``record`` as indented JSON, or as ``key: value`` lines with the keys right-aligned."""
+    import json
+
+    if as_json:
+        print(json.dumps(record, indent=2, sort_keys=sort_keys))
+        return
+    width = max((len(key) for key in record), default=0)
+    for key, value in record.items():
+        print(f"{key:>{width}}: {value}")

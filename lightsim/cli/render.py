@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
-from lightsim.cli.arguments import (count, fraction, input_errors, number, resolution, seconds,
-                                    write_or_print)
+from lightsim.cli.arguments import (count, fraction, input_errors, number, print_record,
+                                    resolution, seconds, write_or_print)
 from lightsim.errors import SceneError
 
 __all__ = ["add_commands"]
@@ -47,11 +46,7 @@ def _doctor(args) -> int:
     from lightsim.doctor import doctor_report
 
     report = doctor_report()
-    if args.json:
-        print(json.dumps(report, indent=2))
-    else:
-        for key, value in report.items():
-            print(f"{key:>16}: {value}")
+    print_record(report, args.json)
     return 0
 
 
