@@ -206,3 +206,74 @@ def test_every_writing_command_has_force():
     walk(parser, [])
     assert len(writers) >= 18
     assert [name for name, has in writers if not has] == []
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    """A rendered 32-LED session of 128 x 192 px and the smallest budget that solves it in
+    16-row bands (8 bands, two passes with ``near``: long enough to be stopped mid-way)."""
+    from capture_pipeline.ps.tiled import band_rows
+
+    folder = tmp_path_factory.mktemp("rig")
+    assert main(["capture", "synthesize", "--out", str(folder), "--size", "128", "192",
+                 "--alpha", "0.2"]) == 0
+    budget = next(mb for mb in range(200, 600) if _rows_or_zero(band_rows, mb) >= 16)
+    return folder / "rig.json", f"{budget}MB"
+
+
+def _rows_or_zero(band_rows, mb):
+    try:
+        return band_rows(mb * 2**20, 32, 192, 128, lobe=True)
+    except ValueError:
+        return 0
+
+
+def test_photometric_stereo_killed_mid_way_resumes_to_the_same_maps(rig, tmp_path):
+    from capture_pipeline.maps import read_map
+
+    manifest, memory = rig
+    out = tmp_path / "ps"
+    args = ["capture", "ps", manifest, "--out", out, "--method", "near", "--memory", memory]
+    process = _lightsim(*args)
+    start = time.monotonic()
+    while not list((out / ".tiles").glob("band_*.npz")):
+        assert process.poll() is None and time.monotonic() - start < 120, process.communicate()
+        time.sleep(0.02)
+    process.kill()
+    process.communicate()
+    assert not (out / "report.json").exists() and not (out / "normal.exr").exists()
+    again = _lightsim(*args)
+    _, err = again.communicate(timeout=600)
+    assert again.returncode == 0, err
+    report = json.loads((out / "report.json").read_text())
+    assert report["bands_resumed"] >= 1 and "resumed:" in err
+    assert not (out / ".tiles").exists()
+    assert main(["capture", "ps", str(manifest), "--out", str(tmp_path / "clean"), "--method",
+                 "near", "--memory", memory]) == 0
+    for name in ("normal", "albedo"):
+        np.testing.assert_allclose(read_map(out, name)[0], read_map(tmp_path / "clean", name)[0],
+                                   atol=1e-6)
+
+
+def test_a_capture_session_interrupted_keeps_its_finished_work_and_resumes(rig, tmp_path):
+    manifest, memory = rig
+    session = tmp_path / "session.yaml"
+    session.write_text(manifest.with_name("session.yaml").read_text().replace(
+        "rig: rig.json", f"rig: {manifest}").replace(
+        "photometric_stereo: {method: near}", f"photometric_stereo: {{method: near, memory: "
+                                              f"{memory}}}"))
+    out = tmp_path / "run"
+    process = _lightsim("capture", "run", session, "--out", out)
+    start = time.monotonic()
+    while not list((out / "ps" / ".tiles").glob("band_*.npz")):
+        assert process.poll() is None and time.monotonic() - start < 120, process.communicate()
+        time.sleep(0.02)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130 and "interrupted" in err, err
+    assert not (out / "report.json").exists()
+    again = _lightsim("capture", "run", session, "--out", out)
+    said, err = again.communicate(timeout=600)
+    assert again.returncode == 0, err
+    assert "ps: ran" in said and "resumed:" in err
+    assert json.loads((out / "ps" / "report.json").read_text())["bands_resumed"] >= 1
