@@ -277,3 +277,28 @@ def test_a_capture_session_interrupted_keeps_its_finished_work_and_resumes(rig, 
     assert again.returncode == 0, err
     assert "ps: ran" in said and "resumed:" in err
     assert json.loads((out / "ps" / "report.json").read_text())["bands_resumed"] >= 1
+
+
+@pytest.mark.parametrize("command", ["synthesize", "validate"])
+def test_a_killed_command_leaves_no_product_and_the_rerun_cleans_up(command, scene, tmp_path):
+    """Commands with no resume state (a synthetic session's 32 renders, a validation's two
+    ground truths) killed mid-way: no product under its name, and the same command then
+    finishes and leaves no staging folder or lock behind."""
+    out = tmp_path / "out"
+    args = {"synthesize": ["capture", "synthesize", "--out", out, "--size", "128", "192"],
+            "validate": ["validate", scene, "--candidate", "builtin", "--out", out, "--spp",
+                         "4096", "--resolution", RESOLUTION]}[command]
+    products = {"synthesize": "session.yaml", "validate": "report.json"}[command]
+    process = _lightsim(*args)
+    start = time.monotonic()
+    while not (out.exists() and list(out.glob(".staging-*"))):
+        assert process.poll() is None and time.monotonic() - start < 120, process.communicate()
+        time.sleep(0.01)
+    process.kill()
+    process.communicate()
+    assert not (out / products).exists()
+    again = _lightsim(*args)
+    _, err = again.communicate(timeout=600)
+    assert again.returncode == 0, err
+    assert (out / products).exists()
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]

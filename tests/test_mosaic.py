@@ -497,3 +497,31 @@ def test_out_of_core_mosaic_matches_the_in_memory_one(mosaic_run, tmp_path, caps
     assert main(["capture", "mosaic", str(poisson), "--out", str(tmp_path / "p"), "--memory",
                  "1MB"]) == 2
     assert "not available out of core" in capsys.readouterr().err
+
+
+def test_an_out_of_core_mosaic_killed_mid_way_resumes_from_its_converted_tiles(mosaic_run,
+                                                                               tmp_path):
+    """SIGKILL once the first tile is converted (a real process): no product is left, and the
+    same command then finishes, keeping the tiles converted before (their files untouched)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    tiles, out = mosaic_run["folder"] / "tiles.yaml", tmp_path / "large"
+    args = [sys.executable, "-m", "lightsim.cli", "capture", "mosaic", str(tiles), "--out",
+            str(out), "--memory", "1MB"]
+    first = out / ".tiles" / "tile_000_albedo.tif"
+    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    start = time.monotonic()
+    while not first.exists():
+        assert process.poll() is None and time.monotonic() - start < 120, process.communicate()
+        time.sleep(0.01)
+    process.send_signal(signal.SIGKILL)
+    process.communicate()
+    assert not (out / "report.json").exists() and not (out / "albedo.tif").exists()
+    converted = first.stat().st_mtime_ns
+    again = subprocess.run(args, capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert first.stat().st_mtime_ns == converted
+    assert (out / "report.json").is_file() and not list(out.glob(".staging-*"))
