@@ -57,6 +57,51 @@ def _fail(path, message: str):
     raise ValueError(f"{path}: {message}")
 
 
+_NUMBERS = {
+    ("painting", "ior"): (float, 1.0, 3.0), ("photometric_stereo", "ior"): (float, 1.0, 3.0),
+    ("photometric_stereo", "materials"): (int, 1, 16),
+    ("integration", "pixel_size_mm"): (float, 0.0, None),
+    ("integration", "prior_crossover_px"): (float, 2.0, None),
+    ("asset", "step"): (int, 1, None), ("asset", "decimate"): (float, 0.0, 1.0),
+    ("asset", "panel_mm"): (float, 0.0, None),
+}
+"""(section, key) -> (type, lowest, highest) of the numbers a session may give (a lowest of 0
+excludes 0 itself)."""
+
+
+def _check_numbers(path: Path, session: dict) -> None:
+    import math
+
+    from capture_pipeline.ps.tiled import parse_memory
+
+    for (section, key), (kind, low, high) in _NUMBERS.items():
+        if key not in session.get(section, {}):
+            continue
+        value = session[section][key]
+        try:
+            number = float(value)
+            good = math.isfinite(number) and (kind is float or number == int(number))
+        except (TypeError, ValueError):
+            good = False
+        if good:
+            good = (number > low if low == 0.0 else number >= low) and (
+                high is None or number <= high)
+        if not good:
+            top = "" if high is None else f" and at most {high:g}"
+            _fail(path, f"{section}.{key} is {value!r}: give a finite "
+                        f"{'integer' if kind is int else 'number'} "
+                        f"{'above' if low == 0.0 else 'from'} {low:g}{top}")
+    for section in ("photometric_stereo", "mosaic"):
+        memory = session.get(section, {}).get("memory")
+        if memory is not None:
+            try:
+                size = parse_memory(memory)
+            except ValueError:
+                size = 0
+            if size <= 0:
+                _fail(path, f"{section}.memory is {memory!r}: give a size such as 6GB")
+
+
 def read_session(path) -> dict:
     """The session file, validated, with its paths made absolute.
 
@@ -96,6 +141,7 @@ def read_session(path) -> dict:
     for key in ("colour", "photometric_stereo", "mosaic", "integration", "asset"):
         if not isinstance(session.get(key, {}), dict):
             _fail(path, f"'{key}' must be a mapping of options")
+    _check_numbers(path, session)
     resolved = dict(session, painting={**painting, "size_mm": size})
     if "lights" in session:
         lights = session["lights"]

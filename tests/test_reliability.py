@@ -117,6 +117,12 @@ def work(tmp_path_factory):
     for change in (images_as_mapping, led_without_position, dark_led, behind, nan_pixel_size,
                    truncated_frame):
         _rig_variant(root, change.__name__, change)
+    session_text = (root / "session" / "session.yaml").read_text()
+    for name, old, new in (("ior", "ior: 1.55", "ior: -3"),
+                           ("materials", "{method: near}", "{method: near, materials: 2.5}"),
+                           ("memory", "{method: near}", "{method: near, memory: lots}")):
+        assert old in session_text
+        (root / "session" / f"bad_{name}.yaml").write_text(session_text.replace(old, new))
     (bad / "nan_K.txt").write_text("nan 0 8\n0 100 8\n0 0 1\n")
     for name, lights in (("zero_lights", "0 0 0\n" * 4), ("nan_lights", "0 0 1\nnan 0 1\n"
                                                                      "0 1 1\n1 0 1\n")):
@@ -272,6 +278,12 @@ CASES = {
     "run-empty": (["capture", "run", f"{B}/empty.yaml", "--out", NEW], "empty.yaml"),
     "run-garbage": (["capture", "run", f"{B}/garbage.yaml", "--out", NEW], "garbage.yaml"),
     "run-list": (["capture", "run", f"{B}/list.yaml", "--out", NEW], "list.yaml"),
+    "run-ior-negative": (["capture", "run", f"{R}/session/bad_ior.yaml", "--out", NEW],
+                         "painting.ior"),
+    "run-materials-fraction": (["capture", "run", f"{R}/session/bad_materials.yaml", "--out",
+                                NEW], "photometric_stereo.materials"),
+    "run-memory-text": (["capture", "run", f"{R}/session/bad_memory.yaml", "--out", NEW],
+                        "photometric_stereo.memory"),
     "mosaic-missing": (["capture", "mosaic", f"{R}/nope.yaml", "--out", NEW], "nope.yaml"),
     "mosaic-garbage": (["capture", "mosaic", f"{B}/garbage.yaml", "--out", NEW], "garbage.yaml"),
     "mosaic-list": (["capture", "mosaic", f"{B}/list.yaml", "--out", NEW], "list.yaml"),

@@ -91,22 +91,20 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"lightsim: error: {_os_error_text(error)}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("lightsim: interrupted; finished work is kept, run the same command again to "
-              "resume", file=sys.stderr)
-        return 130
     except Exception as error:      # a bug: one line, the traceback on request
         if _interrupted(error):     # Ctrl-C inside a Dr.Jit kernel comes wrapped
-            print("lightsim: interrupted; finished work is kept, run the same command again "
-                  "to resume", file=sys.stderr)
-            return 130
+            return _interrupt_exit()
         if args.debug:
             raise
         print(f"lightsim: internal error: {type(error).__name__}: {error}\n"
               "this is a bug in lightsim; rerun with --debug for the traceback and report it",
               file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        return _interrupt_exit()
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+def _interrupt_exit() -> int:
+    print("lightsim: interrupted; finished work is kept, run the same command again to resume",
+          file=sys.stderr)
+    return 130
