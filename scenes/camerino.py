@@ -294,8 +294,18 @@ def _candle(stage, path, base, looks_wax, looks_brass, stick_height=0.25):
 def _sky(stage, source, **attributes):
     from pxr import Sdf, UsdLux
 
-    prim = UsdLux.DomeLight.Define(stage, "/Camerino/Lights/Sky").GetPrim()
+    import abacus
+    from scenes.lights import author_usdlux_values
+
+    dome = UsdLux.DomeLight.Define(stage, "/Camerino/Lights/Sky")
+    prim = dome.GetPrim()
     prim.CreateAttribute("abacus:source", Sdf.ValueTypeNames.String).Set(source)
+    from dataclasses import replace
+
+    entry = abacus.get(source)
+    if "illuminance_lx" in attributes:      # the level this prim asks for, not the entry's
+        entry = replace(entry, illuminance_lx=attributes["illuminance_lx"])
+    author_usdlux_values(dome, entry)
     prim.CreateAttribute("abacus:north", Sdf.ValueTypeNames.Float3).Set((0.0, 0.0, -1.0))
     for key, value in attributes.items():
         kind = Sdf.ValueTypeNames.Float if isinstance(value, float) else Sdf.ValueTypeNames.String
