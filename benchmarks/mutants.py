@@ -23,7 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 MUTANTS = [
-    ("luminous efficacy 683 -> 673", "lightsim/mitsuba/spectra.py",
+    ("luminous efficacy 683 -> 673", "abacus/photometry.py",
      "K_M = 683.0", "K_M = 673.0", ["tests/test_spectra.py"]),
     ("Mitsuba's ybar integral -> the 1 nm table's", "lightsim/mitsuba/spectra.py",
      "MI_CIE_Y_INTEGRAL = 106.7502593", "MI_CIE_Y_INTEGRAL = 106.857",
@@ -35,7 +35,7 @@ MUTANTS = [
      ["tests/test_integration_exact.py", "tests/test_integration.py"]),
     ("bilateral sharpness 2 -> 1.5", "capture_pipeline/integration/bilateral.py",
      "SHARPNESS_K = 2.0", "SHARPNESS_K = 1.5", ["tests/test_integration.py"]),
-    ("V'(555) inverted in CIE 191", "lightsim/perception/mesopic.py",
+    ("V'(555) inverted in CIE 191", "abacus/photometry.py",
      "V_PRIME_555 = 683.0 / 1699.0", "V_PRIME_555 = 1699.0 / 683.0",
      ["tests/test_perception.py"]),
     ("CIE 191 slope b 0.3334 -> 0.3", "lightsim/perception/mesopic.py",
@@ -74,8 +74,16 @@ MUTANTS = [
     ("depth in pixels read as millimetres", "capture_pipeline/asset/painting.py",
      'return depth * pitch, f"pixels x', 'return depth, f"pixels x', ["tests/test_asset.py"]),
     ("normal map's pitch dropped by photometric stereo", "capture_pipeline/ps/io.py",
-     'write_map(out, "normal", normals, pitch_mm=pitch_mm)',
-     'write_map(out, "normal", normals)', ["tests/test_maps.py", "tests/test_session.py"]),
+     'write_map(out, "normal", maps.pop("normals"), pitch_mm=pitch_mm)',
+     'write_map(out, "normal", maps.pop("normals"))',
+     ["tests/test_maps.py", "tests/test_session.py"]),
+    ("least squares: an edge's gradient from one pixel, not the two's mean",
+     "capture_pipeline/integration/least_squares.py",
+     "rhs.append(0.5 * (g[i, j, component] + g[i + di, j + dj, component]))",
+     "rhs.append(g[i, j, component])", ["tests/test_integration_exact.py"]),
+    ("fused GGX highlight without Fresnel", "capture_pipeline/ps/fused.py",
+     "lobe = fresnel_dielectric(h_v, ior, dr) * distribution",
+     "lobe = 1.0 * distribution", ["tests/test_ps_fused.py"]),
 ]
 """(name, file, exact original text, mutated text, tests of the area)."""
 

@@ -45,6 +45,42 @@ def test_least_squares_is_exact_for_a_quadric_on_a_mask():
     assert _max_error(estimate, z, mask) < 1e-9 * np.ptp(z[mask])
 
 
+def test_least_squares_equals_a_dense_solve_of_the_same_equations_on_noisy_gradients():
+    """A second implementation, written differently: the same equations (one per pair of
+    4-neighbours inside the mask, right-hand side the mean of their two gradients) built one
+    by one in a dense matrix and solved by numpy's SVD least squares. On gradients with no
+    surface behind them (noise) and a mask of two separate pieces, the multigrid solver must
+    give the same surface, up to each piece's mean."""
+    rng = np.random.default_rng(11)
+    h, w = 14, 17
+    gradients = rng.normal(size=(h, w, 2))
+    mask = np.zeros((h, w), bool)
+    mask[1:8, 1:9] = True
+    mask[3:6, 3:5] = False                      # a hole
+    mask[9:13, 10:16] = True                    # a second piece
+    pixels = list(zip(*np.nonzero(mask)))
+    column = {pixel: k for k, pixel in enumerate(pixels)}
+    rows, rhs = [], []
+    for (i, j) in pixels:
+        for (di, dj, component) in ((0, 1, 0), (1, 0, 1)):
+            if (i + di, j + dj) in column:
+                row = np.zeros(len(pixels))
+                row[column[(i, j)]], row[column[(i + di, j + dj)]] = -1.0, 1.0
+                rows.append(row)
+                rhs.append(0.5 * (gradients[i, j, component]
+                                  + gradients[i + di, j + dj, component]))
+    dense, *_ = np.linalg.lstsq(np.array(rows), np.array(rhs), rcond=None)
+    expected = np.full((h, w), np.nan)
+    expected[mask] = dense
+    for piece in (np.s_[0:9, 0:10], np.s_[9:14, 9:17]):
+        expected[piece] -= np.nanmean(expected[piece])
+    estimate = integrate_gradients(gradients, mask, "least squares")
+    np.testing.assert_array_equal(np.isnan(estimate), ~mask)
+    for piece in (np.s_[0:9, 0:10], np.s_[9:14, 9:17]):
+        estimate[piece] -= np.nanmean(estimate[piece])
+    np.testing.assert_allclose(estimate[mask], expected[mask], atol=1e-6)
+
+
 def test_frankot_chellappa_assumes_periodic_gradients():
     """Central differences of the quadric (what a normal map gives): DCT Poisson within 0.4 % of
     the relief (measured 0.38 %, the central differences' own error at the border),

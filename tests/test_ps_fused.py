@@ -129,3 +129,54 @@ def test_fused_ggx_highlight_equals_the_numpy_basis():
         expected[:, where] = 2.0e6 * sum_by_image(basis, owner, 8)
     assert np.abs(ours - expected).max() < 1e-4 * expected.max()
     assert expected.max() > 0
+
+
+def _walter_fresnel(cosine, ior):
+    """Unpolarised dielectric Fresnel in Walter et al. (2007, eq. 22)'s form, g = sqrt(eta^2 -
+    1 + c^2): another formula than ``specular.fresnel_dielectric``'s s/p amplitudes."""
+    c = np.clip(cosine, 0.0, 1.0)
+    g = np.sqrt(ior**2 - 1.0 + c * c)
+    return 0.5 * ((g - c) / (g + c)) ** 2 * (
+        1.0 + ((c * (g + c) - 1.0) / (c * (g - c) + 1.0)) ** 2)
+
+
+def test_fused_ggx_highlight_equals_the_microfacet_formula_written_out():
+    """The fused kernel against the Cook-Torrance GGX lobe written here from the papers, with
+    none of the module's helpers: D = a^2 / (pi ((a^2 - 1) cos^2 + 1)^2), Smith's
+    G1 = 2 c / (c + sqrt(a^2 + (1 - a^2) c^2)) (Walter et al. 2007, eqs. 33 and 34), Fresnel
+    as above, f = F D G1(l) G1(v) / (4 n.l n.v), summed over each image's LEDs with their
+    irradiance. A kernel that dropped Fresnel (F = 1) would be 20x too bright; one with
+    Schlick's approximation, up to 23 % off (at a half-angle cosine of 0.55)."""
+    from capture_pipeline.ps.nearby import light_field
+
+    _, leds, px, py, _, truth = _rendered_nearby_capture()
+    h, w = truth.shape[:2]
+    owner = np.repeat(np.arange(8), 4)
+    axes = -leds / np.linalg.norm(leds, axis=1, keepdims=True)
+    mu, intensity = np.full(len(leds), 1.5), np.linspace(0.8, 1.2, len(leds))
+    alpha = np.where(np.arange(w)[None, :] < w // 2, 0.15, 0.4) * np.ones((h, 1))
+    view = np.array([0.0, 0.0, 1.0])
+    ours = fused.ggx_highlight_fused(truth, leds, px, py, 0.0, view, alpha, np.ones((h, w)),
+                                     1.55, directions=axes, anisotropy=mu,
+                                     intensities=intensity, owner=owner)
+    points = np.stack([np.broadcast_to(px, (h, w)), np.broadcast_to(py, (h, w)),
+                       np.zeros((h, w))], axis=2)
+    unit, factor = light_field(points, leds, axes, mu, intensity)      # (k, h, w, 3), (k, h, w)
+    n_l = np.einsum("khwc,hwc->khw", unit, truth)
+    n_v = np.clip(truth @ view, 1e-6, 1.0)
+    half = unit + view
+    half /= np.linalg.norm(half, axis=-1, keepdims=True)
+    n_h = np.einsum("khwc,hwc->khw", half, truth)
+    a2 = alpha**2
+
+    def g1(c):
+        c = np.clip(c, 1e-6, 1.0)
+        return 2 * c / (c + np.sqrt(a2 + (1 - a2) * c * c))
+
+    d = a2 / (np.pi * ((a2 - 1) * n_h**2 + 1) ** 2)
+    lobe = _walter_fresnel(half @ view, 1.55) * d * g1(n_l) * g1(n_v) / (4 * n_v)
+    per_led = np.where(n_l > 0, factor * lobe, 0.0)      # radiance x E = f n.l E_perp
+    expected = np.zeros((8, h, w))
+    np.add.at(expected, owner, per_led)
+    assert expected.max() > 0
+    assert np.abs(ours - expected).max() < 1e-4 * expected.max()
