@@ -101,6 +101,18 @@ def test_fused_nearby_colour_statistics_equal_numpy(groups):
     assert np.abs(reflection - expected_reflection).max() < 1e-4 * images.max()
 
 
+def _lobe_case():
+    """The rendered capture's normals and LEDs grouped 4 an image (8 images), anisotropic, of
+    unequal intensities, and two roughnesses side by side."""
+    _, leds, px, py, _, truth = _rendered_nearby_capture()
+    h, w = truth.shape[:2]
+    owner = np.repeat(np.arange(8), 4)
+    axes = -leds / np.linalg.norm(leds, axis=1, keepdims=True)
+    mu, intensity = np.full(len(leds), 1.5), np.linspace(0.8, 1.2, len(leds))
+    alpha = np.where(np.arange(w)[None, :] < w // 2, 0.15, 0.4) * np.ones((h, 1))
+    return truth, leds, px, py, owner, axes, mu, intensity, alpha
+
+
 def test_fused_ggx_highlight_equals_the_numpy_basis():
     """Per-pixel lobes (two roughnesses side by side) under grouped anisotropic LEDs: the
     kernel's highlights equal ``s`` times the specular basis of specular.ggx_basis summed over
@@ -108,12 +120,8 @@ def test_fused_ggx_highlight_equals_the_numpy_basis():
     from capture_pipeline.ps.nearby import light_field, sum_by_image
     from capture_pipeline.ps.specular import ggx_basis
 
-    _, leds, px, py, _, truth = _rendered_nearby_capture()
+    truth, leds, px, py, owner, axes, mu, intensity, alpha = _lobe_case()
     h, w = truth.shape[:2]
-    owner = np.repeat(np.arange(8), 4)
-    axes = -leds / np.linalg.norm(leds, axis=1, keepdims=True)
-    mu, intensity = np.full(len(leds), 1.5), np.linspace(0.8, 1.2, len(leds))
-    alpha = np.where(np.arange(w)[None, :] < w // 2, 0.15, 0.4) * np.ones((h, 1))
     specular = np.full((h, w), 2.0e6)
     view = np.array([0.0, 0.0, 1.0])
     ours = fused.ggx_highlight_fused(truth, leds, px, py, 0.0, view, alpha, specular, 1.55,
@@ -149,12 +157,8 @@ def test_fused_ggx_highlight_equals_the_microfacet_formula_written_out():
     Schlick's approximation, up to 23 % off (at a half-angle cosine of 0.55)."""
     from capture_pipeline.ps.nearby import light_field
 
-    _, leds, px, py, _, truth = _rendered_nearby_capture()
+    truth, leds, px, py, owner, axes, mu, intensity, alpha = _lobe_case()
     h, w = truth.shape[:2]
-    owner = np.repeat(np.arange(8), 4)
-    axes = -leds / np.linalg.norm(leds, axis=1, keepdims=True)
-    mu, intensity = np.full(len(leds), 1.5), np.linspace(0.8, 1.2, len(leds))
-    alpha = np.where(np.arange(w)[None, :] < w // 2, 0.15, 0.4) * np.ones((h, 1))
     view = np.array([0.0, 0.0, 1.0])
     ours = fused.ggx_highlight_fused(truth, leds, px, py, 0.0, view, alpha, np.ones((h, w)),
                                      1.55, directions=axes, anisotropy=mu,
