@@ -57,49 +57,30 @@ def _fail(path, message: str):
     raise ValueError(f"{path}: {message}")
 
 
-_NUMBERS = {
-    ("painting", "ior"): (float, 1.0, 3.0), ("photometric_stereo", "ior"): (float, 1.0, 3.0),
-    ("photometric_stereo", "materials"): (int, 1, 16),
-    ("integration", "pixel_size_mm"): (float, 0.0, None),
-    ("integration", "prior_crossover_px"): (float, 2.0, None),
-    ("asset", "step"): (int, 1, None), ("asset", "decimate"): (float, 0.0, 1.0),
-    ("asset", "panel_mm"): (float, 0.0, None),
-}
-"""(section, key) -> (type, lowest, highest) of the numbers a session may give (a lowest of 0
-excludes 0 itself)."""
+def _numbers():
+    """(section, key) -> the range check (:mod:`lightsim.ranges`) of each number a session may
+    give."""
+    from lightsim.ranges import count, number
+
+    return {("painting", "ior"): number(1, 3), ("photometric_stereo", "ior"): number(1, 3),
+            ("photometric_stereo", "materials"): count(1, 16),
+            ("integration", "pixel_size_mm"): number(0, low_open=True),
+            ("integration", "prior_crossover_px"): number(2, low_open=True),
+            ("asset", "step"): count(1), ("asset", "decimate"): number(0, 1, low_open=True),
+            ("asset", "panel_mm"): number(0, low_open=True)}
 
 
 def _check_numbers(path: Path, session: dict) -> None:
-    import math
+    from capture_pipeline.ps.tiled import check_memory
 
-    from capture_pipeline.ps.tiled import parse_memory
-
-    for (section, key), (kind, low, high) in _NUMBERS.items():
-        if key not in session.get(section, {}):
-            continue
-        value = session[section][key]
-        try:
-            number = float(value)
-            good = math.isfinite(number) and (kind is float or number == int(number))
-        except (TypeError, ValueError):
-            good = False
-        if good:
-            good = (number > low if low == 0.0 else number >= low) and (
-                high is None or number <= high)
-        if not good:
-            top = "" if high is None else f" and at most {high:g}"
-            _fail(path, f"{section}.{key} is {value!r}: give a finite "
-                        f"{'integer' if kind is int else 'number'} "
-                        f"{'above' if low == 0.0 else 'from'} {low:g}{top}")
-    for section in ("photometric_stereo", "mosaic"):
-        memory = session.get(section, {}).get("memory")
-        if memory is not None:
+    checks = {**_numbers(), **{(section, "memory"): check_memory
+                               for section in ("photometric_stereo", "mosaic")}}
+    for (section, key), check in checks.items():
+        if key in session.get(section, {}):
             try:
-                size = parse_memory(memory)
-            except ValueError:
-                size = 0
-            if size <= 0:
-                _fail(path, f"{section}.memory is {memory!r}: give a size such as 6GB")
+                check(session[section][key])
+            except ValueError as error:
+                _fail(path, f"{section}.{key}: {error}")
 
 
 def read_session(path) -> dict:

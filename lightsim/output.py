@@ -93,10 +93,9 @@ class OutputSet:
 
     def __init__(self, folder, products, force: bool = False, what: str = "--out"):
         self.folder = check_output_folder(folder, what)
-        self.products = list(dict.fromkeys(str(p) for p in products))
-        self.force = force
         self.what = what
-        existing = [self.folder / p for p in self.products if (self.folder / p).exists()]
+        existing = [self.folder / p for p in dict.fromkeys(str(p) for p in products)
+                    if (self.folder / p).exists()]
         if existing and not force:
             raise OutputExistsError(
                 f"{', '.join(str(p) for p in existing)} exist{'s' if len(existing) == 1 else ''}"

@@ -459,9 +459,9 @@ def render_scene(scene_path, out_dir, variants: dict | None = None, camera: str 
     output = OutputSet(out_dir, [f"{name}.{ext}" for ext in ("exr", "png", "json")], force)
     paths = {ext: output.folder / f"{name}.{ext}" for ext in ("exr", "png", "json")}
     checkpoint = output.folder / f".{name}.checkpoint.npz"
-    if force:
-        checkpoint.unlink(missing_ok=True)
     with output as stage:
+        if force:                   # under the lock: never another running render's
+            checkpoint.unlink(missing_ok=True)
         channels, record = render_channels(scene_path, variants, camera, settings, progress,
                                            checkpoint, guides=True)
         xyz = channels[..., :3]

@@ -9,7 +9,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 FOUNDATION = {"lightsim.atomic", "lightsim.output", "lightsim.errors", "lightsim.display",
-              "lightsim.exr", "lightsim.mitsuba.variant", "lightsim.progress"}
+              "lightsim.exr", "lightsim.ranges", "lightsim.mitsuba.variant", "lightsim.progress"}
 
 
 def _imports(package: str) -> dict[str, set[str]]:

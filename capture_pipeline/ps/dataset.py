@@ -24,13 +24,12 @@ def diligent_layout(folder) -> dict:
         raise ValueError(f"{folder}: {len(names)} images, {len(lights)} directions and "
                          f"{len(intensities)} intensities; they must match")
     norms = np.linalg.norm(lights, axis=1)
-    if (norms < 1e-6).any():
-        raise ValueError(f"{folder / 'light_directions.txt'}: line(s) "
-                         f"{(np.nonzero(norms < 1e-6)[0] + 1).tolist()} are zero vectors; give each "
-                         "light's direction (x, y, z towards the camera)")
-    if (intensities <= 0).all(axis=1).any():
-        raise ValueError(f"{folder / 'light_intensities.txt'}: line(s) "
-                         f"{(np.nonzero((intensities <= 0).all(axis=1))[0] + 1).tolist()} have no "
+    zero, dark = np.nonzero(norms < 1e-6)[0] + 1, np.nonzero((intensities <= 0).all(axis=1))[0] + 1
+    if zero.size:
+        raise ValueError(f"{folder / 'light_directions.txt'}: line(s) {zero.tolist()} are zero "
+                         "vectors; give each light's direction (x, y, z towards the camera)")
+    if dark.size:
+        raise ValueError(f"{folder / 'light_intensities.txt'}: line(s) {dark.tolist()} have no "
                          "positive intensity")
     mask_path = folder / "mask.png"
     return {"names": names, "folder": folder, "intensities": intensities,

@@ -50,7 +50,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BAND_ALIGN", "BYTES_PER_SAMPLE", "parse_memory", "band_rows",
+__all__ = ["BAND_ALIGN", "BYTES_PER_SAMPLE", "check_memory", "parse_memory", "band_rows",
            "run_tiled", "LOBE_SAMPLES", "sample_stride"]
 
 LOGGER = logging.getLogger(__name__)
@@ -97,6 +97,17 @@ def parse_memory(text) -> int:
         return int(float(value))
     except ValueError:
         raise ValueError(f"--memory {text!r}: give a size such as 6GB or 512MB") from None
+
+
+def check_memory(text):
+    """``text`` if it is a positive memory budget (:func:`parse_memory`), else ValueError."""
+    try:
+        size = parse_memory(text)
+    except ValueError:
+        size = 0
+    if size <= 0:
+        raise ValueError(f"{text!r}: give a positive size such as 6GB or 512MB")
+    return text
 
 
 def band_rows(budget: int, k: int, width: int, height: int, flats: bool = False,

@@ -7,47 +7,32 @@ import argparse
 import contextlib
 import math
 
+from lightsim import ranges
 from lightsim.errors import SceneError
 
 __all__ = ["count", "number", "fraction", "seconds", "resolution", "memory", "input_errors",
            "print_record", "source", "write_or_print"]
 
 
+def _argparse_type(check):
+    """A :mod:`lightsim.ranges` check as an argparse type (its message kept)."""
+    def parse(text: str):
+        try:
+            return check(text)
+        except ValueError as error:
+            raise argparse.ArgumentTypeError(str(error)) from None
+    return parse
+
+
 def count(minimum: int = 1, maximum: int | None = None):
     """An integer type for argparse, at least ``minimum`` (and at most ``maximum``)."""
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if value < minimum or (maximum is not None and value > maximum):
-            top = "" if maximum is None else f" and at most {maximum}"
-            raise argparse.ArgumentTypeError(f"{value} is out of range: give at least "
-                                             f"{minimum}{top}")
-        return value
-    return parse
+    return _argparse_type(ranges.count(minimum, maximum))
 
 
 def number(low: float | None = None, high: float | None = None, low_open: bool = False,
            high_open: bool = False):
     """A finite float type for argparse in [low, high] (``*_open``: the bound excluded)."""
-    left = "(" if low_open or low is None else "["
-    right = ")" if high_open or high is None else "]"
-    interval = (f"{left}{'-inf' if low is None else f'{low:g}'}, "
-                f"{'inf' if high is None else f'{high:g}'}{right}")
-
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if (not math.isfinite(value)
-                or (low is not None and (value < low or (low_open and value == low)))
-                or (high is not None and (value > high or (high_open and value == high)))):
-            raise argparse.ArgumentTypeError(f"{text} is out of range: give a finite number "
-                                             f"in {interval}")
-        return value
-    return parse
+    return _argparse_type(ranges.number(low, high, low_open, high_open))
 
 
 def fraction(text: str) -> float:
@@ -94,15 +79,9 @@ def resolution(text: str) -> tuple[int, int]:
 
 def memory(text: str) -> str:
     """A memory budget such as ``6GB`` or ``512MB`` (checked here, passed on as text)."""
-    from capture_pipeline.ps.tiled import parse_memory
+    from capture_pipeline.ps.tiled import check_memory
 
-    try:
-        size = parse_memory(text)
-    except ValueError:
-        size = 0
-    if size <= 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: give a positive size such as 6GB or 512MB")
-    return text
+    return _argparse_type(check_memory)(text)
 
 
 @contextlib.contextmanager

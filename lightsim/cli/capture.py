@@ -170,7 +170,7 @@ def _calibrate_lights(args) -> int:
     from lightsim.atomic import write_text_atomic
     from lightsim.output import OutputSet
 
-    OutputSet.for_files([args.out], args.force)        # refused before any work
+    output = OutputSet.for_files([args.out], args.force)   # refused before any work
     with input_errors():
         images = read_sphere_images(args.images)
         if args.circle:
@@ -183,7 +183,7 @@ def _calibrate_lights(args) -> int:
             circle = read_psbox_circle(beside, images[0].shape[0])
         lights = calibrate_lights(images, (circle[0], circle[1]), circle[2])
     text = "\n".join(" ".join(f"{v:.6f}" for v in row) for row in lights) + "\n"
-    with OutputSet.for_files([args.out], args.force) as stage:
+    with output as stage:
         write_text_atomic(stage / Path(args.out).name, text)
     print(f"{args.out}: {len(lights)} light directions (camera frame, one per line)")
     return 0
