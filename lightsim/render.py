@@ -25,7 +25,7 @@ from lightsim.exr import write_render_exr
 from lightsim.output import OutputSet
 
 __all__ = ["QUALITY_PRESETS", "RenderSettings", "RenderResult", "view_noise", "output_name",
-           "render_xyz", "render_channels", "render_scene"]
+           "render_xyz", "render_channels", "render_scene", "input_digest"]
 
 LOGGER = logging.getLogger(__name__)
 
@@ -172,7 +172,7 @@ def render_xyz(scene_path, variants: dict | None = None, camera: str | None = No
     return channels[..., :3], record
 
 
-def _input_digest(scene_path, info) -> str:
+def input_digest(scene_path, info) -> str:
     """sha256 of the scene file and every layer and asset it uses (textures included), so that
     a checkpoint of a changed input is never resumed."""
     digest = hashlib.sha256()
@@ -271,7 +271,7 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
     t_translate = time.perf_counter() - t0
 
     key = hashlib.sha256(json.dumps(
-        [_input_digest(scene_path, info), variants or {}, camera, settings.__dict__,
+        [input_digest(scene_path, info), variants or {}, camera, settings.__dict__,
          choice.variant, vision], sort_keys=True, default=str).encode()).hexdigest()
     n_channels = len(VISION_CHANNELS)
     total = np.zeros((height, width, n_channels), dtype=np.float64)

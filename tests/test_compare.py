@@ -2,7 +2,6 @@
 
 import csv
 import json
-import shutil
 
 import pytest
 
@@ -59,26 +58,15 @@ def test_index_html_slider_moves_in_a_real_browser(camerino_renders, tmp_path):
     """Headless Chromium (Debian's, through its chromedriver): the page loads, every visitor
     image is shown at its native size, the headings are plain words, and the A/B slider is
     dragged by a simulated user: the top image's clip and the rendered pixels change."""
-    webdriver = pytest.importorskip("selenium.webdriver")
-    from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
 
-    chromium, driver_path = shutil.which("chromium"), shutil.which("chromedriver")
-    if chromium is None or driver_path is None:
-        pytest.fail("chromium and chromedriver are missing: the Makefile bootstrap installs "
-                    "Debian's chromium and chromium-driver")
+    from tests.browser import headless_chromium
+
     out = tmp_path / "page"
     assert main(["compare", *map(str, camerino_renders), "--labels", "day", "candles",
                  "torches", "--out", str(out)]) == 0
-    options = webdriver.ChromeOptions()
-    options.binary_location = chromium
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
-                 "--no-first-run", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync",
-                 f"--user-data-dir={tmp_path / 'profile'}", "--window-size=900,900"):
-        options.add_argument(flag)
-    browser = webdriver.Chrome(service=Service(executable_path=driver_path), options=options)
+    browser = headless_chromium(tmp_path / "profile")
     try:
         browser.get((out / "index.html").as_uri())
         (tmp_path / "page.png").write_bytes(browser.get_screenshot_as_png())

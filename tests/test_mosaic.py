@@ -1,7 +1,6 @@
 """Tile registration (capture_pipeline.mosaic) on tiles cut from a synthetic painted panel with
 known similarities, as a stand with a slightly rotating, refocusing camera would shoot them."""
 
-import shutil
 import time
 
 import numpy as np
@@ -338,8 +337,6 @@ def test_deep_zoom_viewer_pans_zooms_and_relights_in_a_real_browser(mosaic_run, 
     import threading
     import xml.etree.ElementTree as ElementTree
 
-    webdriver = pytest.importorskip("selenium.webdriver")
-    from selenium.webdriver.chrome.service import Service
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.actions.wheel_input import ScrollOrigin
     from selenium.webdriver.common.by import By
@@ -347,10 +344,8 @@ def test_deep_zoom_viewer_pans_zooms_and_relights_in_a_real_browser(mosaic_run, 
     from capture_pipeline.maps import read_map
     from capture_pipeline.mosaic.deepzoom import encode_layers, serve
 
-    chromium, driver_path = shutil.which("chromium"), shutil.which("chromedriver")
-    if chromium is None or driver_path is None:
-        pytest.fail("chromium and chromedriver are missing: the Makefile bootstrap installs "
-                    "Debian's chromium and chromium-driver")
+    from tests.browser import headless_chromium
+
     out = mosaic_run["out"]
     mosaic = {"albedo": read_map(out, "albedo")[0], "normal": read_map(out, "normal")[0],
               "mask": read_map(out, "mask")[0].astype(bool)}
@@ -366,13 +361,7 @@ def test_deep_zoom_viewer_pans_zooms_and_relights_in_a_real_browser(mosaic_run, 
         int(np.ceil(w / 256) * np.ceil(h / 256))
     server = serve(out / "deepzoom", 0)
     threading.Thread(target=server.serve_forever, daemon=True).start()
-    options = webdriver.ChromeOptions()
-    options.binary_location = chromium
-    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update",
-                 f"--user-data-dir={tmp_path / 'profile'}", "--window-size=640,520"):
-        options.add_argument(flag)
-    browser = webdriver.Chrome(service=Service(executable_path=driver_path), options=options)
+    browser = headless_chromium(tmp_path / "profile", "640,520")
 
     def settle():
         for _ in range(200):

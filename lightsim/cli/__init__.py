@@ -15,7 +15,7 @@ from lightsim.errors import EXIT_BAD_INPUT, InputError, OutputExistsError
 
 __all__ = ["main", "build_parser"]
 
-GROUPS = ("render", "perception", "capture", "scene", "abacus")
+GROUPS = ("render", "perception", "study", "capture", "scene", "abacus")
 """The command-group modules, in the order ``lightsim --help`` lists them."""
 
 
