@@ -82,6 +82,45 @@ def _abacus_sun(args) -> int:
     return 0
 
 
+def _abacus_luminaire(args) -> int:
+    from abacus.luminaires import luminaire_source
+    from lightsim.cli.arguments import input_errors
+    from lightsim.output import OutputSet
+
+    output = OutputSet.for_files([args.plot], args.force) if args.plot else None
+    with input_errors():
+        entry = luminaire_source(args.file, args.spd)
+    distribution = entry.parameters["distribution"]
+    record = {**distribution.summary(), "provenance": entry.provenance,
+              **{k: v for k, v in entry.colorimetry().items() if k in ("cct_K", "duv")}}
+    print_record(record, args.json, sort_keys=True)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        import numpy as np
+
+        gamma = np.radians(distribution.gamma_deg)
+        fig = plt.figure(figsize=(5.5, 5.5), dpi=100)
+        axes = fig.add_subplot(projection="polar")
+        axes.set_theta_zero_location("S")
+        for c, style in ((0.0, "-"), (90.0, "--")):
+            ahead = distribution.intensity(distribution.gamma_deg, np.full_like(gamma, c))
+            behind = distribution.intensity(distribution.gamma_deg,
+                                            np.full_like(gamma, c + 180.0))
+            axes.plot(np.concatenate([-gamma[::-1], gamma]),
+                      np.concatenate([behind[::-1], ahead]), style,
+                      label=f"C{c:g}-C{c + 180:g}")
+        axes.set_title(f"{distribution.name}: luminous intensity (cd)", fontsize=10)
+        axes.legend(loc="upper right", fontsize=8)
+        with output as stage:
+            fig.savefig(stage / Path(args.plot).name, format="png")
+        plt.close(fig)
+        print(args.plot)
+    return 0
+
+
 def add_commands(commands) -> None:
     abacus_cmd = commands.add_parser("abacus", help="light-source catalogue").add_subparsers(
         dest="abacus_command", required=True)
@@ -102,6 +141,15 @@ def add_commands(commands) -> None:
     export.add_argument("--out", help="file (default: standard output)")
     export.add_argument("--force", action="store_true", help="replace an existing file")
     export.set_defaults(func=_abacus_export)
+    luminaire = abacus_cmd.add_parser(
+        "luminaire", help="a measured luminaire (IES LM-63 .ies, EULUMDAT .ldt): flux, peak, "
+                          "beam; its polar diagram")
+    luminaire.add_argument("file", help=".ies or .ldt file")
+    luminaire.add_argument("--spd", help="spectrum: CSV (wavelength_nm, value) or IES TM-27 XML")
+    luminaire.add_argument("--plot", metavar="PNG", help="write the polar intensity diagram")
+    luminaire.add_argument("--json", action="store_true")
+    luminaire.add_argument("--force", action="store_true", help="replace an existing plot")
+    luminaire.set_defaults(func=_abacus_luminaire)
     sun = abacus_cmd.add_parser("sun", help="sun and moon for a historical date and hour")
     sun.add_argument("--date", required=True, help="YYYY-MM-DD")
     sun.add_argument("--time", required=True,

@@ -14,6 +14,14 @@ Mitsuba samples sphere lights through the cone they subtend in single precision:
 (radius / distance)^2 falls near 1e-6 (a 5 mm flame seen from 3 m) loses a few per cent of its
 light; ``treatAsPoint`` avoids it for such distant, tiny sources.
 
+A SphereLight with a luminaire file in UsdLuxShapingAPI's ``asset inputs:shaping:ies:file`` (IES
+LM-63 ``.ies`` or EULUMDAT ``.ldt``, :mod:`abacus.luminaires`) becomes a point at its centre
+whose luminous intensity in every direction is the file's (cd, the type C frame's nadir along
+the light's local -Z, C = 0 along +X; :mod:`lightsim.mitsuba.goniometric`); its spectrum comes
+from ``asset abacus:spd`` (CSV or IES TM-27 XML), else from its ``abacus:source`` entry, else
+from its UsdLux colour. UsdLux intensity, exposure and ``shaping:ies:normalize`` are then
+ignored (the file's candela are absolute).
+
 A light prim with ``string abacus:source`` takes that abacus entry's spectrum, scaled so that the
 entry's luminous intensity (cd, along the light's reference direction) or flux (lm) is exact for
 the prim's geometry; its UsdLux intensity and colour are then ignored (logged).
@@ -141,6 +149,9 @@ class LightTranslator:
             raise SceneError("SphereLight radius must be > 0", prim_path=str(prim.GetPath()),
                              file=str(self.info.path))
         centre = matrix[3, :3]
+        luminaire = self._luminaire(prim, matrix)
+        if luminaire is not None:
+            return luminaire
         if bool(self._attr(prim, "treatAsPoint", False)):
             return self._point(prim, matrix, radius)
         radiance = self._area_radiance(prim, 4 * math.pi * radius**2, math.pi * radius**2)
@@ -148,6 +159,47 @@ class LightTranslator:
         return {"type": "sphere", "center": [float(c) for c in centre], "radius": radius,
                 "bsdf": {"type": "diffuse", "reflectance": 0.0},
                 "emitter": {"type": "area", "radiance": spectra.mitsuba_spectrum(radiance)}}
+
+    def _asset(self, prim, name):
+        """Resolved path of an authored asset attribute, None when not authored."""
+        attr = prim.GetAttribute(name)
+        value = attr.Get() if attr and attr.HasAuthoredValue() else None
+        if value is None or not value.path:
+            return None
+        if not value.resolvedPath:
+            raise SceneError(f"{name} @{value.path}@ cannot be found; give a path relative "
+                             "to the layer that authors it", prim_path=str(prim.GetPath()),
+                             file=str(self.info.path))
+        return value.resolvedPath
+
+    def _luminaire(self, prim, matrix):
+        """The goniometric point of a light with a luminaire file, or None without one."""
+        from abacus.luminaires import read_luminaire, read_spd
+        from lightsim.mitsuba.goniometric import goniometric_emitter
+
+        path = self._asset(prim, "inputs:shaping:ies:file")
+        if path is None:
+            return None
+        where = {"prim_path": str(prim.GetPath()), "file": str(self.info.path)}
+        spd_path = self._asset(prim, "abacus:spd")
+        try:
+            distribution = read_luminaire(path)
+            shape = (spectra.sd_to_array(read_spd(spd_path)) if spd_path is not None else None)
+        except ValueError as error:
+            raise SceneError(str(error), **where) from None
+        if shape is None:
+            source = self._abacus(prim)
+            shape = (spectra.sd_to_array(source.spd) if source is not None
+                     else self._usd_spectrum(prim, 1.0))
+        if self._attr(prim, "inputs:shaping:ies:angleScale", 0.0):
+            self.warn(prim, "shaping:ies:angleScale is not applied: the file's angles are used")
+        spectrum = spectra.scaled_to_luminance(shape, 1.0)
+        summary = distribution.summary()
+        self._record(prim, "goniometric", spectrum * summary["peak_cd"], unit="cd (peak)",
+                     luminaire=path, flux_lm=summary["flux_lm"],
+                     beam_angle_deg=summary["beam_angle_deg"])
+        return goniometric_emitter(self.mi, distribution, spectra.mitsuba_spectrum(spectrum),
+                                   _mi_transform(self.mi, matrix))
 
     def _point_intensity(self, prim, radius):
         """Luminous-intensity spectrum of a SphereLight of ``radius`` m seen from afar."""
