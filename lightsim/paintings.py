@@ -75,7 +75,8 @@ def painting_illuminance(scene_path, variants, camera, settings, ids: np.ndarray
 
     mi, _ = mitsuba()
     info = open_stage(scene_path, variants)
-    translation = translate_stage(info, camera, white_paintings=True)
+    translation = translate_stage(info, camera, white_paintings=True,
+                                  emitter_scales=settings.emitter_scales)
     height, width = ids.shape
     scene_dict, integrator = assemble(translation.scene, translation.portals,
                                       settings.max_depth, settings.rr_depth,

@@ -74,6 +74,9 @@ class RenderSettings:
         luminance, estimated from the passes) reaches this fraction.
     time_budget_s : float or None
         Stop before a pass would end past this many seconds of rendering.
+    emitter_scales : dict or None
+        ``{light prim path: factor}`` multiplying those lights' emission (a flame's flicker at
+        one instant, 0 to turn a light off), in the render and in its painting probe.
     """
 
     spp: int = 64
@@ -86,6 +89,7 @@ class RenderSettings:
     rfilter: str = "box"
     noise: float | None = None
     time_budget_s: float | None = None
+    emitter_scales: dict | None = None
 
     def validate(self):
         if self.spp < 1:
@@ -249,7 +253,7 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
     mi, choice = mitsuba()
     t0 = time.perf_counter()
     info = open_stage(scene_path, variants)
-    translation = translate_stage(info, camera)
+    translation = translate_stage(info, camera, emitter_scales=settings.emitter_scales)
     width, height = settings.resolution or translation.camera.default_resolution()
     try:
         scene_dict, integrator = assemble(translation.scene, translation.portals,

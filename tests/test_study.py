@@ -317,3 +317,32 @@ def test_an_interrupted_study_resumes_from_its_finished_jobs(tmp_path):
     assert set(summary["records"]) == {f.name for f in (out / "jobs").iterdir()}
     assert np.all([r["status"] == "ok" for r in summary["records"].values()])
     assert os.path.isfile(out / "table.parquet")
+
+
+def test_a_time_axis_adds_the_flicker_frames_to_the_jobs_with_flames(tmp_path):
+    """``time: {duration, fps}``: the candlelit job gets its animation and the lux range over
+    the frames in the table; the museum LEDs (no flames) are rendered once, without frames."""
+    study = _camerino_study(
+        tmp_path, "  lighting: [night_candles, museum_led]\n"
+                  "  time: {duration: 0.5s, fps: 4}\n",
+        "render: {resolution: 48x32, spp: 4, pass_spp: 4}\n")
+    out = tmp_path / "out"
+    result = _run(["study", study, "--out", out, "--workers", "2"])
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((out / "study.json").read_text())
+    candles = summary["records"]["lighting-night_candles"]
+    assert candles["flicker"]["frames"] == 2 and candles["flicker"]["renders"] == 6
+    assert (out / "jobs" / "lighting-night_candles" / candles["outputs"]["animation"]).is_file()
+    assert "flicker" not in summary["records"]["lighting-museum_led"]
+    rows = {(r["job"], r["painting"]): r for r in _rows(out)}
+    alfonso = next(r for (job, painting), r in rows.items()
+                   if job == "lighting-night_candles" and painting.startswith("Titian"))
+    low, high = float(alfonso["flicker_lux_min"]), float(alfonso["flicker_lux_max"])
+    assert 0 < low <= high and high / low < 1.2      # candles in still air: a few per cent
+    assert not rows[("lighting-museum_led", "(view)")]["flicker_lux_min"]
+    bad = _camerino_study(tmp_path, "  lighting: [night_candles]\n  time: {duration: 1s, "
+                                    "fps: 0.5}\n")
+    from lightsim.study.spec import load_study
+
+    with pytest.raises(SceneError, match=r"study.yaml:4.*at least two frames"):
+        load_study(bad)

@@ -90,6 +90,23 @@ def _validate(args) -> int:
 
 
 
+def _flicker(args) -> int:
+    from lightsim.flicker import render_flicker
+    from lightsim.render import RenderSettings
+    from lightsim.usd.stage import parse_variant_selections
+
+    settings = RenderSettings(spp=args.spp, resolution=args.resolution, seed=args.seed,
+                              noise=args.noise, time_budget_s=args.time_budget)
+    summary = render_flicker(args.scene, args.out,
+                             variants=parse_variant_selections(args.variant),
+                             camera=args.camera, settings=settings, duration_s=args.duration,
+                             fps=args.fps, seed=args.seed, force=args.force, progress=True,
+                             denoise=not args.no_denoise)
+    print(f"{summary['frames']} frames at {summary['fps']:g}/s from {summary['renders']} "
+          f"renders ({len(summary['lights'])} flames) in {args.out}")
+    return 0
+
+
 def add_commands(commands) -> None:
     from lightsim.render import QUALITY_PRESETS
     from lightsim.validate.shader import DIFFUSE_MODELS
@@ -122,6 +139,29 @@ def add_commands(commands) -> None:
                              "a closed bright room; 0 for Mitsuba's rule)")
     render.add_argument("--force", action="store_true", help="overwrite existing outputs")
     render.set_defaults(func=_render)
+
+    flicker = commands.add_parser(
+        "flicker", help="the flames' flicker over time: EXR frames, an animation of what a "
+                        "visitor sees, the lux on the paintings")
+    flicker.add_argument("scene", help=".usd, .usda, .usdc or .usdz file")
+    flicker.add_argument("--out", required=True, help="output folder")
+    flicker.add_argument("--variant", action="append", metavar="SET=NAME")
+    flicker.add_argument("--camera", metavar="PRIM")
+    flicker.add_argument("--duration", type=seconds, default=4.0, help="seconds (4s)")
+    flicker.add_argument("--fps", type=number(0, 240, low_open=True), default=12.0,
+                         help="frames a second (12)")
+    flicker.add_argument("--seed", type=count(0), default=0,
+                         help="seed of the flicker generators and of the renders (0)")
+    flicker.add_argument("--spp", type=count(1), default=64,
+                         help="samples per pixel of each flame's render (64)")
+    flicker.add_argument("--noise", type=fraction, metavar="FRACTION")
+    flicker.add_argument("--time-budget", type=seconds, metavar="DURATION",
+                         help="budget of each flame's render")
+    flicker.add_argument("--resolution", type=resolution, metavar="WxH")
+    flicker.add_argument("--no-denoise", action="store_true",
+                         help="show the frames as rendered (the EXRs never are denoised)")
+    flicker.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    flicker.set_defaults(func=_flicker)
 
     selftest = commands.add_parser("selftest", help="render the closed-form cases, z-tested")
     selftest.add_argument("--spp", type=count(1), default=256, help="samples per pixel (256)")

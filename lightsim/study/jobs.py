@@ -73,10 +73,27 @@ def finished(folder: Path, digest: str) -> dict | None:
     return record
 
 
+def _flicker(task: dict, folder: Path) -> dict | None:
+    """The job's flicker frames (``folder/flicker/``) when the study has a time axis and the
+    job's scene has flames; None otherwise."""
+    if not task.get("time"):
+        return None
+    from lightsim.flicker import flickering_lights, render_flicker
+    from lightsim.render import RenderSettings, output_name
+
+    if not flickering_lights(task["layer"], task["variants"], task["camera"])[0]:
+        return None
+    frames = task["time"]
+    summary = render_flicker(task["layer"], folder / "flicker", task["variants"], task["camera"],
+                             RenderSettings(**task["settings"]), frames["duration_s"],
+                             frames["fps"], frames["seed"], force=True)
+    return {**summary, "name": output_name(task["layer"], task["variants"])}
+
+
 def run_job(task: dict) -> dict:
     """Render one job (on a Dask worker): ``task`` has ``id``, ``folder``, ``layer``,
-    ``variants``, ``camera``, ``settings`` (RenderSettings fields), ``digest``, ``threads``
-    and ``values``. Returns the job's record; an invalid input is a record with ``status``
+    ``variants``, ``camera``, ``settings`` (RenderSettings fields), ``digest``, ``threads``,
+    ``values`` and ``time`` (the study's flicker frames, or None). Returns the job's record; an invalid input is a record with ``status``
     ``failed`` and the error, not an exception, so that the other jobs carry on."""
     import socket
 
@@ -97,6 +114,7 @@ def run_job(task: dict) -> dict:
         result = render_scene(task["layer"], folder, task["variants"], task["camera"],
                               RenderSettings(**task["settings"]), force=True)
         perception = tonemap_exr(result.exr, folder / "visitor.png", force=True)
+        flicker = _flicker(task, folder)
     except InputError as error:
         record.update(status="failed", error=str(error), seconds=time.perf_counter() - t0)
         write_text_atomic(folder / JOB_RECORD, json.dumps(record, indent=2) + "\n")
@@ -107,5 +125,9 @@ def run_job(task: dict) -> dict:
                   spp=result.record["spp"], noise=result.record["sampling"]["noise"],
                   vision=perception["model"],
                   adaptation_cd_m2=perception["adaptation"]["photopic_cd_m2"])
+    if flicker is not None:
+        record["outputs"]["animation"] = f"flicker/{flicker['name']}.webp"
+        record["flicker"] = {"frames": flicker["frames"], "fps": flicker["fps"],
+                             "renders": flicker["renders"], "lux": flicker["lux"]}
     write_text_atomic(folder / JOB_RECORD, json.dumps(record, indent=2) + "\n")
     return record

@@ -91,8 +91,14 @@ function show(which) {{
   const job = jobs[document.getElementById(which).value];
   const img = document.getElementById("img-" + which);
   img.src = job.visitor; img.width = job.width; img.height = job.height;
-  document.getElementById("cap-" + which).textContent =
+  const caption = document.getElementById("cap-" + which);
+  caption.textContent =
     job.id + ": " + job.vision + " vision, eye adapted to " + job.adaptation + " cd/m²";
+  if (job.animation) {{
+    const link = document.createElement("a");
+    link.href = job.animation; link.textContent = " (the flames' flicker, animated)";
+    caption.appendChild(link);
+  }}
 }}
 function update() {{
   show("a"); show("b");
@@ -146,6 +152,8 @@ def write_study_page(path: Path, study, out: Path, records: dict, rows: list, sh
                      "adaptation": f"{record.get('adaptation_cd_m2', 0):.3g}",
                      "baseline": base.id if has_de else None,
                      "de_map": f"de2000/{job.id}.png" if has_de else None,
+                     "animation": (f"jobs/{job.id}/{record['outputs']['animation']}"
+                                   if "animation" in record.get("outputs", {}) else None),
                      "rows": [r for r in rows if r["job"] == job.id]})
     columns = {"job": "job", **{a: a for a in study.axes},
                **{k: v for k, v in COLUMNS.items() if k != "job"}}

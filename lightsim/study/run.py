@@ -143,7 +143,7 @@ def run_study(study, out_dir, scheduler: str | None = None, workers: int | None 
         for job in study.jobs:
             folder = out / "jobs" / job.id
             layer = write_job_layer(job, study.scene, folder)
-            digest = job_digest(layer, job, settings)
+            digest = job_digest(layer, job, {**settings, "time": study.time})
             done = None if force else finished(folder, digest)
             if done is not None:
                 records[job.id] = done
@@ -151,7 +151,8 @@ def run_study(study, out_dir, scheduler: str | None = None, workers: int | None 
             (folder / "job.json").unlink(missing_ok=True)
             tasks.append({"id": job.id, "folder": str(folder), "layer": str(layer),
                           "variants": job.variants, "camera": job.camera,
-                          "settings": settings, "digest": digest, "values": job.values})
+                          "settings": settings, "digest": digest, "values": job.values,
+                          "time": study.time})
         skipped = len(records)
         dashboard = None
         if tasks:
@@ -196,6 +197,7 @@ def _summarise(study, out, stage, records, skipped, ran, dashboard, seconds) -> 
     write_table(rows, stage / "table.csv", stage / "table.parquet")
     sheets = write_study_sheets(study, out, ok)
     summary = {"study": str(study.path), "scene": str(study.scene), "axes": study.axes,
+               "time": study.time,
                "baseline": study.baseline, "render": study.render,
                "jobs": len(study.jobs), "ran": ran, "skipped": skipped,
                "failed": sorted(failed), "records": records, "sheets": sheets,

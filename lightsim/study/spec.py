@@ -12,6 +12,7 @@ A study is every combination of its axes' values::
       source:                             # abacus entries swapped in, one mapping a value
         - {}
         - {candle/beeswax: candle/tallow}
+      time: {duration: 4s, fps: 12}       # each job with flames: its flicker as frames too
     baseline: {lighting: night_candles}   # CIEDE2000 of every job against its baseline's
     render: {resolution: 160x107, spp: 64, noise: 5%, time_budget: 30s, seed: 0}
 
@@ -33,8 +34,10 @@ from lightsim.errors import SceneError
 
 __all__ = ["Job", "Study", "load_study", "RESERVED_AXES"]
 
-RESERVED_AXES = ("camera", "date", "hour", "source")
-"""Axes that are not variant sets: camera prim, the sky's date and hour, abacus swaps."""
+RESERVED_AXES = ("camera", "date", "hour", "source", "time")
+"""Axes that are not variant sets: camera prim, the sky's date and hour, abacus swaps, and the
+frames of the flames' flicker (``time``: not more jobs, but frames within each job that has
+flames, :mod:`lightsim.flicker`)."""
 
 RENDER_KEYS = {"resolution", "spp", "noise", "time_budget", "seed", "pass_spp", "max_depth",
                "rr_threshold"}
@@ -83,6 +86,7 @@ class Study:
     render: dict
     jobs: list
     lines: dict
+    time: dict | None = None
 
     def baseline_of(self, job: Job) -> Job | None:
         """The job with the baseline's values and ``job``'s other values (None without a
@@ -217,6 +221,8 @@ def load_study(path) -> Study:
     axes = raw.get("axes") or {}
     if not isinstance(axes, dict):
         check.fail(("axes",), "axes is a mapping of axis: [values]")
+    axes = dict(axes)
+    time = _time_axis(axes.pop("time"), check) if "time" in axes else None
     root = info.stage.GetDefaultPrim() or info.stage.GetPseudoRoot()
     variant_sets = {name: root.GetVariantSets().GetVariantSet(name).GetVariantNames()
                     for name in root.GetVariantSets().GetNames()}
@@ -261,7 +267,28 @@ def load_study(path) -> Study:
             check.fail(("baseline", axis), f"{value!r} is not a value of the axis {axis!r}")
     render = _render_settings(raw.get("render") or {}, check)
     jobs = _expand(axes, scene, check)
-    return Study(path, scene, axes, baseline, render, jobs, lines)
+    return Study(path, scene, axes, baseline, render, jobs, lines, time)
+
+
+def _time_axis(value, check: _Checker) -> dict:
+    """``{duration: 4s, fps: 12, seed: 0}`` -> ``{"duration_s", "fps", "seed"}``."""
+    from lightsim.cli.arguments import seconds
+
+    if not isinstance(value, dict) or "duration" not in value:
+        check.fail(("axes", "time"), "time is a mapping such as {duration: 4s, fps: 12}")
+    for key in value:
+        if key not in ("duration", "fps", "seed"):
+            check.fail(("axes", "time", key), "unknown; time has duration, fps and seed")
+    try:
+        duration = seconds(str(value["duration"]))
+        fps = float(value.get("fps", 12))
+        seed = int(value.get("seed", 0))
+    except (argparse.ArgumentTypeError, TypeError, ValueError) as error:
+        check.fail(("axes", "time"), str(error))
+    if not 0 < fps <= 240 or duration * fps < 2:
+        check.fail(("axes", "time"), f"{fps:g} frames a second for {duration:g} s: give 0 < "
+                                     "fps <= 240 and at least two frames")
+    return {"duration_s": duration, "fps": fps, "seed": seed}
 
 
 def _label(axis: str, value) -> str:

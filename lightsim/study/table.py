@@ -29,6 +29,8 @@ COLUMNS = {
     "baseline": "baseline job",
     "de2000_mean": "mean CIEDE2000 against the baseline",
     "de2000_p95": "95th-percentile CIEDE2000 against the baseline",
+    "flicker_lux_min": "least illuminance on the painting as the flames flicker (lx)",
+    "flicker_lux_max": "most illuminance on the painting as the flames flicker (lx)",
 }
 """Column: what it means (the page's headings). Each axis of the study adds a column."""
 
@@ -54,7 +56,16 @@ def _row(job_id, values, painting, mask, h, record, base_id, de) -> dict:
             "adaptation_cd_m2": record.get("adaptation_cd_m2"), "vision": record.get("vision"),
             "baseline": base_id,
             "de2000_mean": float(de[mask].mean()) if de is not None else None,
-            "de2000_p95": float(np.percentile(de[mask], 95)) if de is not None else None}
+            "de2000_p95": float(np.percentile(de[mask], 95)) if de is not None else None,
+            **_flicker_range(record, painting)}
+
+
+def _flicker_range(record: dict, painting: str) -> dict:
+    """Least and most lux on ``painting`` over the job's flicker frames (None without)."""
+    values = [row.get(painting) for row in record.get("flicker", {}).get("lux", [])]
+    values = [v for v in values if v is not None]
+    return {"flicker_lux_min": min(values) if values else None,
+            "flicker_lux_max": max(values) if values else None}
 
 
 def study_rows(study, out: Path, records: dict, de_pngs: Path | None = None) -> list[dict]:

@@ -22,7 +22,7 @@ from lightsim.usd.materials import MaterialTranslator
 from lightsim.usd.stage import StageInfo, world_matrix
 
 __all__ = ["PAINTING_ATTRIBUTE", "Translation", "painting_of", "read_portal", "translate_stage",
-           "sensor_dict"]
+           "scaled_emitter", "sensor_dict"]
 
 LOGGER = logging.getLogger(__name__)
 
@@ -119,7 +119,8 @@ def read_portal(prim, matrix):
 
 
 def translate_stage(info: StageInfo, camera_path: str | None = None,
-                    white_paintings: bool = False) -> Translation:
+                    white_paintings: bool = False,
+                    emitter_scales: dict | None = None) -> Translation:
     """Translate the composed stage of ``info``.
 
     Parameters
@@ -131,6 +132,10 @@ def translate_stage(info: StageInfo, camera_path: str | None = None,
     white_paintings : bool
         Give the paintings' canvases (not their frames) a white Lambertian BSDF: the probe
         whose luminance L gives the illuminance on the painting, E = pi L.
+    emitter_scales : dict, optional
+        ``{light prim path: factor}``: those lights' emission multiplied by the factor (a
+        flame's flicker at one instant; 0 turns a light off). A path that is no light of the
+        stage is a SceneError.
     """
     from pxr import Usd, UsdGeom, UsdLux
 
@@ -156,6 +161,7 @@ def translate_stage(info: StageInfo, camera_path: str | None = None,
     white = mi.load_dict({"type": "twosided", "bsdf": {"type": "diffuse", "reflectance": 1.0}})
     n_triangles = n_shapes = n_emitters = 0
     portals = []
+    scaled: set = set()
     for prim in stage.Traverse(Usd.TraverseInstanceProxies()):
         imageable = UsdGeom.Imageable(prim)
         if imageable and str(imageable.ComputeVisibility()) == UsdGeom.Tokens.invisible:
@@ -170,6 +176,11 @@ def translate_stage(info: StageInfo, camera_path: str | None = None,
         if type_name in LIGHT_TYPES:
             matrix = world_matrix(xform_cache, prim, info)
             scene[key] = LIGHT_TYPES[type_name](lights, prim, matrix)
+            if emitter_scales and str(prim.GetPath()) in emitter_scales:
+                scene[key] = scaled_emitter(scene[key], emitter_scales[str(prim.GetPath())])
+                scaled.add(str(prim.GetPath()))
+                if scene[key] is None:
+                    del scene[key]
             n_emitters += 1
             continue
         if prim.HasAPI(UsdLux.LightAPI) or prim.HasAPI(UsdLux.MeshLightAPI):
@@ -204,6 +215,10 @@ def translate_stage(info: StageInfo, camera_path: str | None = None,
             scene[key] = _mesh_object(mi, str(prim.GetPath()), geometry, bsdf, emitter)
             n_triangles += len(geometry.faces)
         n_shapes += 1
+    missing = sorted(set(emitter_scales or {}) - scaled)
+    if missing:
+        raise SceneError(f"no light to scale at {', '.join(missing)}", prim_path=missing[0],
+                         file=str(info.path))
     if n_shapes == 0 and n_emitters == 0:
         raise SceneError("the stage has nothing to render (no gprims, no lights)",
                          file=str(info.path))
@@ -213,6 +228,30 @@ def translate_stage(info: StageInfo, camera_path: str | None = None,
                        counts={"shapes": n_shapes, "triangles": n_triangles,
                                "emitters": n_emitters, "portals": len(portals)},
                        portals=portals)
+
+
+def scaled_emitter(entry: dict, factor: float) -> dict | None:
+    """A translated light's Mitsuba dict with its emission (``radiance``, ``intensity`` or
+    ``irradiance`` spectrum, of the emitter or of its emitting shape) times ``factor``. At 0 an
+    emitting shape keeps its geometry and loses its emitter, and a bare emitter is None (to be
+    left out: Mitsuba refuses a spectrum of no power)."""
+    if float(factor) == 0.0:
+        if isinstance(entry.get("emitter"), dict):
+            return {k: v for k, v in entry.items() if k != "emitter"}
+        return None
+    def scaled(spectrum: dict) -> dict:
+        values = np.array([float(v) for v in spectrum["values"].split(",")]) * float(factor)
+        return {**spectrum, "values": ", ".join(f"{v:.9g}" for v in values)}
+
+    entry = dict(entry)
+    if isinstance(entry.get("emitter"), dict):
+        entry["emitter"] = scaled_emitter(entry["emitter"], factor)
+        return entry
+    for name in ("radiance", "intensity", "irradiance"):
+        if isinstance(entry.get(name), dict) and "values" in entry[name]:
+            entry[name] = scaled(entry[name])
+            return entry
+    raise SceneError(f"a {entry.get('type')} light's emission cannot be scaled")
 
 
 def sensor_dict(camera: CameraView, width: int, height: int, spp: int, rfilter: str = "gaussian",
