@@ -1,12 +1,13 @@
 """Range checks of numbers given by a user (a command-line option, a session file's key): one
 wording of the allowed range everywhere. Each factory returns ``check(value) -> number`` that
-raises ValueError saying what was given and what is allowed."""
+raises ValueError saying what was given and what is allowed; ``fraction``, ``seconds`` and
+``resolution`` read text (``2%``, ``5min``, ``640x480``) the same way."""
 
 from __future__ import annotations
 
 import math
 
-__all__ = ["count", "number"]
+__all__ = ["count", "number", "fraction", "seconds", "resolution"]
 
 
 def count(minimum: int = 1, maximum: int | None = None):
@@ -46,3 +47,43 @@ def number(low: float | None = None, high: float | None = None, low_open: bool =
             raise ValueError(f"{value} is out of range: give a finite number in {interval}")
         return real
     return check
+
+
+def fraction(text: str) -> float:
+    """``2%`` or ``0.02``: a fraction in (0, 1)."""
+    try:
+        value = float(text[:-1]) / 100 if text.endswith("%") else float(text)
+    except ValueError:
+        raise ValueError(f"{text!r} must be a fraction such as 2% or 0.02") from None
+    if not 0 < value < 1:
+        raise ValueError(f"{text} is out of range: give a fraction between 0 and 1 (0 and "
+                         "100%), exclusive")
+    return value
+
+
+def seconds(text: str) -> float:
+    """``60``, ``60s``, ``5min``, ``1h``: a positive, finite duration in seconds."""
+    units = {"s": 1.0, "min": 60.0, "m": 60.0, "h": 3600.0}
+    body, factor = text, 1.0
+    for suffix in sorted(units, key=len, reverse=True):
+        if text.endswith(suffix):
+            body, factor = text[:-len(suffix)], units[suffix]
+            break
+    try:
+        value = float(body) * factor
+    except ValueError:
+        raise ValueError(f"{text!r} must be a duration such as 60s or 5min") from None
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{text} is out of range: give a positive, finite duration")
+    return value
+
+
+def resolution(text: str) -> tuple[int, int]:
+    """``WIDTHxHEIGHT``, both from 1 to 16384 pixels."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"{text!r} must look like WIDTHxHEIGHT, e.g. 640x480") from None
+    if not (1 <= width <= 16384 and 1 <= height <= 16384):
+        raise ValueError(f"{text} is out of range: give 1 to 16384 pixels a side")
+    return width, height

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import math
 
 from lightsim import ranges
 from lightsim.errors import SceneError
@@ -35,46 +34,9 @@ def number(low: float | None = None, high: float | None = None, low_open: bool =
     return _argparse_type(ranges.number(low, high, low_open, high_open))
 
 
-def fraction(text: str) -> float:
-    """``2%`` or ``0.02``: a fraction in (0, 1)."""
-    try:
-        value = float(text[:-1]) / 100 if text.endswith("%") else float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a fraction such as 2% or 0.02")
-    if not 0 < value < 1:
-        raise argparse.ArgumentTypeError(f"{text} is out of range: give a fraction between 0 "
-                                         "and 1 (0 and 100%), exclusive")
-    return value
-
-
-def seconds(text: str) -> float:
-    """``60``, ``60s``, ``5min``, ``1h``: a positive, finite duration in seconds."""
-    units = {"s": 1.0, "min": 60.0, "m": 60.0, "h": 3600.0}
-    body, factor = text, 1.0
-    for suffix in sorted(units, key=len, reverse=True):
-        if text.endswith(suffix):
-            body, factor = text[:-len(suffix)], units[suffix]
-            break
-    try:
-        value = float(body) * factor
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a duration such as 60s or 5min")
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"{text} is out of range: give a positive, finite "
-                                         "duration")
-    return value
-
-
-def resolution(text: str) -> tuple[int, int]:
-    """``WIDTHxHEIGHT``, both from 1 to 16384 pixels."""
-    try:
-        width, height = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} must look like WIDTHxHEIGHT, e.g. 640x480")
-    if not (1 <= width <= 16384 and 1 <= height <= 16384):
-        raise argparse.ArgumentTypeError(f"{text} is out of range: give 1 to 16384 pixels a "
-                                         "side")
-    return width, height
+fraction = _argparse_type(ranges.fraction)
+seconds = _argparse_type(ranges.seconds)
+resolution = _argparse_type(ranges.resolution)
 
 
 def memory(text: str) -> str:

@@ -24,7 +24,6 @@ that job, so the same scene is never rendered twice.
 
 from __future__ import annotations
 
-import argparse
 import itertools
 import re
 from dataclasses import dataclass, field
@@ -134,7 +133,7 @@ class _Checker:
 
 
 def _render_settings(raw: dict, check: _Checker) -> dict:
-    from lightsim.cli.arguments import fraction, resolution, seconds
+    from lightsim.ranges import fraction, resolution, seconds
 
     parsers = {"resolution": resolution, "noise": fraction, "time_budget": seconds}
     settings = {}
@@ -148,7 +147,7 @@ def _render_settings(raw: dict, check: _Checker) -> dict:
                 settings[key] = float(value)
             else:
                 settings[key] = int(value)
-        except (argparse.ArgumentTypeError, TypeError, ValueError) as error:
+        except (TypeError, ValueError) as error:
             check.fail(("render", key), str(error))
     for key in ("spp", "pass_spp"):
         if key in settings and settings[key] < 1:
@@ -272,7 +271,7 @@ def load_study(path) -> Study:
 
 def _time_axis(value, check: _Checker) -> dict:
     """``{duration: 4s, fps: 12, seed: 0}`` -> ``{"duration_s", "fps", "seed"}``."""
-    from lightsim.cli.arguments import seconds
+    from lightsim.ranges import seconds
 
     if not isinstance(value, dict) or "duration" not in value:
         check.fail(("axes", "time"), "time is a mapping such as {duration: 4s, fps: 12}")
@@ -283,7 +282,7 @@ def _time_axis(value, check: _Checker) -> dict:
         duration = seconds(str(value["duration"]))
         fps = float(value.get("fps", 12))
         seed = int(value.get("seed", 0))
-    except (argparse.ArgumentTypeError, TypeError, ValueError) as error:
+    except (TypeError, ValueError) as error:
         check.fail(("axes", "time"), str(error))
     if not 0 < fps <= 240 or duration * fps < 2:
         check.fail(("axes", "time"), f"{fps:g} frames a second for {duration:g} s: give 0 < "
