@@ -346,3 +346,32 @@ def test_a_time_axis_adds_the_flicker_frames_to_the_jobs_with_flames(tmp_path):
 
     with pytest.raises(SceneError, match=r"study.yaml:4.*at least two frames"):
         load_study(bad)
+
+
+def test_a_measured_luminaire_is_swapped_in_for_an_abacus_entry(tmp_path):
+    """``{led/museum-spot-3000k: spot.ies}``: the museum's spots become the file's
+    goniometric points (the LED entry's spectrum kept); a file that does not read is refused
+    with its line."""
+    from lightsim.study.jobs import write_job_layer
+    from lightsim.study.spec import load_study
+    from lightsim.usd.stage import open_stage
+    from lightsim.usd.translate import translate_stage
+    from tests.test_luminaires import SYMMETRIC, write_ies
+
+    write_ies(tmp_path / "spot.ies", *SYMMETRIC["axis"])
+    study = load_study(_camerino_study(
+        tmp_path, "  lighting: [museum_led]\n  source:\n    - {}\n"
+                  "    - {led/museum-spot-3000k: spot.ies}\n"))
+    assert [job.id for job in study.jobs] == ["lighting-museum_led__source-as-built",
+                                              "lighting-museum_led__source-spot"]
+    swapped = study.jobs[1]
+    layer = write_job_layer(swapped, study.scene, tmp_path / "job")
+    lights = translate_stage(open_stage(layer, swapped.variants)).lights
+    spots = [light for light in lights if "Spot" in light["prim"]]
+    assert len(spots) == 2 and all(light["mitsuba"] == "goniometric" for light in spots)
+    assert all(light["abacus_source"] == "led/museum-spot-3000k" for light in spots)
+    write_ies(tmp_path / "typeb.ies", *SYMMETRIC["axis"], kind=2)
+    with pytest.raises(SceneError, match=r"study.yaml:6.*photometric type 2"):
+        load_study(_camerino_study(
+            tmp_path, "  lighting: [museum_led]\n  source:\n    - {}\n"
+                      "    - {led/museum-spot-3000k: typeb.ies}\n"))

@@ -38,7 +38,11 @@ def write_job_layer(job, scene: Path, folder: Path) -> Path:
         spec = Sdf.CreatePrimInLayer(layer, prim_path)
         spec.specifier = Sdf.SpecifierOver
         for name, value in sorted(attributes.items()):
-            Sdf.AttributeSpec(spec, name, Sdf.ValueTypeNames.String).default = value
+            if name.endswith(":file"):      # a luminaire file: an asset path
+                Sdf.AttributeSpec(spec, name, Sdf.ValueTypeNames.Asset).default = \
+                    Sdf.AssetPath(value)
+            else:
+                Sdf.AttributeSpec(spec, name, Sdf.ValueTypeNames.String).default = value
     text = layer.ExportToString()
     path = folder / "job.usda"
     folder.mkdir(parents=True, exist_ok=True)

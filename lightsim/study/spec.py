@@ -12,6 +12,7 @@ A study is every combination of its axes' values::
       source:                             # abacus entries swapped in, one mapping a value
         - {}
         - {candle/beeswax: candle/tallow}
+        - {led/museum-spot-3000k: spots/erco.ies}   # a measured luminaire (.ies, .ldt)
       time: {duration: 4s, fps: 12}       # each job with flames: its flicker as frames too
     baseline: {lighting: night_candles}   # CIEDE2000 of every job against its baseline's
     render: {resolution: 160x107, spp: 64, noise: 5%, time_budget: 30s, seed: 0}
@@ -39,7 +40,7 @@ frames of the flames' flicker (``time``: not more jobs, but frames within each j
 flames, :mod:`lightsim.flicker`)."""
 
 RENDER_KEYS = {"resolution", "spp", "noise", "time_budget", "seed", "pass_spp", "max_depth",
-               "rr_threshold"}
+               "rr_threshold", "quality"}
 
 
 @dataclass
@@ -132,12 +133,35 @@ class _Checker:
                          file=where)
 
 
+LUMINAIRE_SUFFIXES = (".ies", ".ldt")
+
+
+def _luminaire_file(path: Path, where, check: _Checker) -> Path:
+    """A luminaire file swapped in for an abacus entry, read once to check it."""
+    from abacus.luminaires import read_luminaire
+
+    try:
+        read_luminaire(path)
+    except ValueError as error:
+        check.fail(where, str(error))
+    return path.resolve()
+
+
 def _render_settings(raw: dict, check: _Checker) -> dict:
     from lightsim.ranges import fraction, resolution, seconds
 
     parsers = {"resolution": resolution, "noise": fraction, "time_budget": seconds}
+    from lightsim.render import QUALITY_PRESETS
+
     settings = {}
+    if "quality" in raw:
+        if raw["quality"] not in QUALITY_PRESETS:
+            check.fail(("render", "quality"), f"{raw['quality']!r}: use one of "
+                       f"{', '.join(QUALITY_PRESETS)}")
+        settings.update(QUALITY_PRESETS[raw["quality"]])
     for key, value in raw.items():
+        if key == "quality":
+            continue
         if key not in RENDER_KEYS:
             check.fail(("render", key), f"unknown render setting; use {', '.join(sorted(RENDER_KEYS))}")
         try:
@@ -239,8 +263,10 @@ def load_study(path) -> Study:
             elif axis == "source":
                 if not isinstance(value, dict):
                     check.fail(where, "a source value maps abacus entries: {from: to}")
-                for old, new in value.items():
-                    for name in (old, new):
+                for old, new in list(value.items()):
+                    if str(new).lower().endswith(LUMINAIRE_SUFFIXES):
+                        value[old] = _luminaire_file(path.parent / str(new), where, check)
+                    for name in (old,) if isinstance(value[old], Path) else (old, new):
                         if name not in abacus.names():
                             check.fail(where, f"no abacus entry {name!r}; `lightsim abacus "
                                               "list` shows them")
@@ -292,7 +318,8 @@ def _time_axis(value, check: _Checker) -> dict:
 
 def _label(axis: str, value) -> str:
     if axis == "source":
-        return "+".join(value.values()) if value else "as-built"
+        return "+".join(v.stem if isinstance(v, Path) else v for v in value.values()) \
+            if value else "as-built"
     return str(value)
 
 
@@ -328,8 +355,10 @@ def _expand(axes: dict, scene: Path, check: _Checker) -> list:
             swap = {old: new for old, new in chosen["source"].items() if old in sources}
             used_swaps.update(swap)
             for old, new in swap.items():
-                for prim in sources[old]:
-                    overrides.setdefault(prim, {})["abacus:source"] = new
+                for prim in sources[old]:       # a luminaire keeps the entry's spectrum
+                    attribute = ("inputs:shaping:ies:file" if isinstance(new, Path)
+                                 else "abacus:source")
+                    overrides.setdefault(prim, {})[attribute] = str(new)
             values["source"] = _label("source", swap)
         signature = (tuple(sorted(variants.items())), chosen.get("camera"),
                      tuple(sorted((p, tuple(sorted(a.items()))) for p, a in overrides.items())))
