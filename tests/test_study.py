@@ -375,3 +375,40 @@ def test_a_measured_luminaire_is_swapped_in_for_an_abacus_entry(tmp_path):
         load_study(_camerino_study(
             tmp_path, "  lighting: [museum_led]\n  source:\n    - {}\n"
                       "    - {led/museum-spot-3000k: typeb.ies}\n"))
+
+
+def test_a_study_runs_on_a_running_scheduler_and_its_worker(tmp_path):
+    """``dask scheduler`` and ``dask worker`` started as a cluster's nodes would start them;
+    the study submits to the scheduler and the worker process (not the study's) renders."""
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    address = f"tcp://127.0.0.1:{port}"
+    dask = Path(sys.executable).parent / "dask"
+    scheduler = subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port",
+                                  str(port), "--dashboard-address", ":0"],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    worker = subprocess.Popen([str(dask), "worker", address, "--nworkers", "1", "--nthreads",
+                               "1", "--no-dashboard"], stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
+    try:
+        study = _camerino_study(tmp_path, "  lighting: [night_candles, museum_led]\n")
+        result = _run(["study", study, "--out", tmp_path / "out", "--scheduler", address])
+        assert result.returncode == 0, result.stderr
+        summary = json.loads((tmp_path / "out" / "study.json").read_text())
+        assert summary["ran"] == 2 and not summary["failed"]
+        pids = {int(r["worker"].rsplit(":", 1)[1]) for r in summary["records"].values()}
+        import psutil
+
+        assert pids <= {p.pid for p in psutil.Process(worker.pid).children(recursive=True)} | \
+            {worker.pid}, pids
+    finally:
+        for process in (worker, scheduler):
+            process.terminate()
+        for process in (worker, scheduler):
+            try:
+                process.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                process.kill()
