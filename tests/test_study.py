@@ -131,6 +131,7 @@ def test_a_study_runs_on_two_workers_resumes_and_measures_the_swap(tmp_path):
     assert len(table) == len(rows) and [r["job"] for r in table] == [r["job"] for r in rows]
     assert {r["job"] for r in rows} == set(summary["records"])
     assert all(r["baseline"] for r in rows if r["lighting"] == "night_torches")
+    assert all(r["vision"] == "mesopic" and 0 < float(r["mesopic_m"]) < 1 for r in rows)
     torch_de = [float(r["de2000_mean"]) for r in rows if r["lighting"] == "night_torches"]
     assert min(torch_de) > 1.0, torch_de      # torches are visibly not candles
     on_alfonso = {r["job"]: float(r["illuminance_mean_lx"]) for r in rows

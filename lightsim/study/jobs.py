@@ -128,7 +128,9 @@ def run_job(task: dict) -> dict:
                            "json": result.json.name, "visitor": "visitor.png"},
                   spp=result.record["spp"], noise=result.record["sampling"]["noise"],
                   vision=perception["model"],
-                  adaptation_cd_m2=perception["adaptation"]["photopic_cd_m2"])
+                  adaptation_cd_m2=perception["adaptation"]["photopic_cd_m2"],
+                  mesopic_m=perception.get("m", {"photopic": 1.0, "scotopic": 0.0}.get(
+                      perception["model"])))
     if flicker is not None:
         record["outputs"]["animation"] = f"flicker/{flicker['name']}.webp"
         record["flicker"] = {"frames": flicker["frames"], "fps": flicker["fps"],
