@@ -413,3 +413,13 @@ def test_a_study_runs_on_a_running_scheduler_and_its_worker(tmp_path):
                 process.wait(timeout=30)
             except subprocess.TimeoutExpired:
                 process.kill()
+
+
+@pytest.mark.parametrize("name, jobs", [("camerino_night.yaml", 8), ("camerino_day.yaml", 8)])
+def test_the_bundled_study_files_check_and_expand(name, jobs):
+    """The examples in ``studies/`` stay true to the scene: night, 3 lightings x 2 cameras and
+    the tallow swap where there are beeswax candles; day, 2 skies x 4 hours."""
+    from lightsim.study.spec import load_study
+
+    study = load_study(ROOT / "studies" / name)
+    assert len(study.jobs) == jobs
