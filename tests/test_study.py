@@ -326,12 +326,15 @@ def test_a_time_axis_adds_the_flicker_frames_to_the_jobs_with_flames(tmp_path):
     study = _camerino_study(
         tmp_path, "  lighting: [night_candles, museum_led]\n"
                   "  time: {duration: 0.5s, fps: 4}\n",
-        "render: {resolution: 48x32, spp: 4, pass_spp: 4}\n")
+        "render: {resolution: 48x32, spp: 4, pass_spp: 4, noise: 1%}\n")
     out = tmp_path / "out"
     result = _run(["study", study, "--out", out, "--workers", "2"])
     assert result.returncode == 0, result.stderr
     summary = json.loads((out / "study.json").read_text())
     candles = summary["records"]["lighting-night_candles"]
+    # a render's warnings go to its job's record, not to the study's terminal
+    assert any("noise target" in w for w in candles["warnings"])
+    assert "noise target" not in result.stderr and "warning(s) in its job.json" in result.stderr
     assert candles["flicker"]["frames"] == 2 and candles["flicker"]["renders"] == 6
     assert (out / "jobs" / "lighting-night_candles" / candles["outputs"]["animation"]).is_file()
     assert "flicker" not in summary["records"]["lighting-museum_led"]

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import time
 from pathlib import Path
@@ -94,6 +95,18 @@ def _flicker(task: dict, folder: Path) -> dict | None:
     return {**summary, "name": output_name(task["layer"], task["variants"])}
 
 
+class _Warnings(logging.Handler):
+    """The warnings lightsim logs during a job, kept for its record (a study's terminal shows
+    one line a job, not every render's)."""
+
+    def __init__(self):
+        super().__init__(logging.WARNING)
+        self.messages: list[str] = []
+
+    def emit(self, record):
+        self.messages.append(record.getMessage())
+
+
 def run_job(task: dict) -> dict:
     """Render one job (on a Dask worker): ``task`` has ``id``, ``folder``, ``layer``,
     ``variants``, ``camera``, ``settings`` (RenderSettings fields), ``digest``, ``threads``,
@@ -114,15 +127,22 @@ def run_job(task: dict) -> dict:
     record = {"id": task["id"], "values": task["values"], "digest": task["digest"],
               "worker": f"{socket.gethostname()}:{os.getpid()}"}
     t0 = time.perf_counter()
+    logger, collected = logging.getLogger("lightsim"), _Warnings()
+    logger.addHandler(collected)
+    propagate, logger.propagate = logger.propagate, False
     try:
         result = render_scene(task["layer"], folder, task["variants"], task["camera"],
                               RenderSettings(**task["settings"]), force=True)
         perception = tonemap_exr(result.exr, folder / "visitor.png", force=True)
         flicker = _flicker(task, folder)
     except InputError as error:
-        record.update(status="failed", error=str(error), seconds=time.perf_counter() - t0)
+        record.update(status="failed", error=str(error), seconds=time.perf_counter() - t0,
+                      warnings=collected.messages)
         write_text_atomic(folder / JOB_RECORD, json.dumps(record, indent=2) + "\n")
         return record
+    finally:
+        logger.removeHandler(collected)
+        logger.propagate = propagate
     record.update(status="ok", seconds=round(time.perf_counter() - t0, 3),
                   outputs={"exr": result.exr.name, "png": result.png.name,
                            "json": result.json.name, "visitor": "visitor.png"},
@@ -131,6 +151,7 @@ def run_job(task: dict) -> dict:
                   adaptation_cd_m2=perception["adaptation"]["photopic_cd_m2"],
                   mesopic_m=perception.get("m", {"photopic": 1.0, "scotopic": 0.0}.get(
                       perception["model"])))
+    record["warnings"] = collected.messages
     if flicker is not None:
         record["outputs"]["animation"] = f"flicker/{flicker['name']}.webp"
         record["flicker"] = {"frames": flicker["frames"], "fps": flicker["fps"],

@@ -83,9 +83,11 @@ class _Progress:
 
     def job_done(self, record: dict):
         self.done += 1
+        warnings = len(record.get("warnings", []))
         text = (f"{record['id']}: {record['status']}"
                 + (f" ({record['error']})" if record.get("error") else
-                   f" in {record.get('seconds', 0):.1f} s"))
+                   f" in {record.get('seconds', 0):.1f} s")
+                + (f", {warnings} warning(s) in its job.json" if warnings else ""))
         if self._bar is not None:
             self._bar.update(self._task, completed=self.done)
             self._bar.console.print(text)
