@@ -1,14 +1,18 @@
-"""The reference shader of :mod:`lightsim.validate.shader` as GLSL and HLSL source.
+"""The reference shader of :mod:`lightsim.validate.shader` as GLSL, HLSL and a three.js module.
 
 The functions are the same model (Lambert + GGX, Smith height-correlated, exact dielectric
-Fresnel for the paint's ior, point lights with intensity in cd scale), written so they can be
-pasted into a Three.js ``ShaderMaterial`` (GLSL ES 3.0 fragment shader) or a Unity shader
-(HLSL). ``ior`` defaults: 1.55 for paint on a wooden panel, 1.45 on canvas.
+Fresnel for the paint's ior, point lights with intensity in cd scale): ``glsl`` is a standalone
+GLSL ES 3.0 fragment shader, ``hlsl`` a pixel shader for Unity, and ``threejs`` an ES module for
+three.js (``lightsimMaterial(THREE, options)``: a ``ShaderMaterial`` with ``glslVersion:
+THREE.GLSL3``, its vertex shader, albedo, tangent-space normal and roughness maps, and the
+varnish coat's diffuse weighting as :func:`lightsim.validate.shader.shade`'s ``coat`` model,
+its interface reflectance tabulated for the material's roughness). ``ior`` defaults: 1.55 for
+paint on a wooden panel, 1.45 on canvas.
 """
 
 from __future__ import annotations
 
-__all__ = ["LANGUAGES", "shader_source"]
+__all__ = ["LANGUAGES", "shader_source", "coat_table"]
 
 _BRDF_GLSL = """\
 // lightsim reference shader (equation (1) of the reference workflow):
@@ -40,7 +44,7 @@ float smithLambda(float cosT, float alpha) {
 vec3 lightsimBRDF(vec3 n, vec3 v, vec3 l, vec3 albedo, float roughness, float ior) {
     float cosL = dot(n, l), cosV = dot(n, v);
     if (cosL <= 0.0 || cosV <= 0.0) return vec3(0.0);
-    float alpha = max(roughness * roughness, 1e-2);
+    float alpha = max(roughness * roughness, 1e-4);
     vec3 h = normalize(l + v);
     float g2 = 1.0 / (1.0 + smithLambda(cosL, alpha) + smithLambda(cosV, alpha));
     float spec = ggxD(max(dot(n, h), 0.0), alpha) * g2
@@ -126,15 +130,159 @@ float4 main(PixelInput input) : SV_Target {
 }
 """
 
+_THREE_VERTEX = """\
+out vec3 vWorldPosition;
+out vec3 vWorldNormal;
+out vec2 vUv;
+void main() {
+    vec4 world = modelMatrix * vec4(position, 1.0);
+    vWorldPosition = world.xyz;
+    vWorldNormal = normalize(mat3(modelMatrix) * normal);
+    vUv = uv;
+    gl_Position = projectionMatrix * viewMatrix * world;
+}
+"""
+
+_THREE_FRAGMENT = """
+#define MAX_LIGHTS 8
+#define COAT_SIZE 32
+uniform sampler2D albedoMap;     // linear Rec.709
+uniform sampler2D normalMap;     // tangent space, (n + 1) / 2
+uniform sampler2D roughnessMap;  // perceptual roughness in G (glTF's metallic-roughness)
+uniform bool useNormalMap;
+uniform float roughness;         // multiplies the map's G
+uniform float ior;               // 1.55 panel, 1.45 canvas
+uniform bool coat;               // the varnish's diffuse weighting k_d
+uniform float coatReflectance[COAT_SIZE];  // R(mu) of the interface, mu = 1e-4 ... 1
+uniform float coatInternal;      // F_dr, its cosine-weighted internal reflectance
+uniform int lightCount;
+uniform vec3 lightPosition[MAX_LIGHTS];   // metres
+uniform vec3 lightIntensity[MAX_LIGHTS];  // cd, linear Rec.709
+in vec3 vWorldPosition;
+in vec3 vWorldNormal;
+in vec2 vUv;
+out vec4 fragColor;
+
+float coatR(float mu) {
+    float x = clamp((mu - 1e-4) / (1.0 - 1e-4), 0.0, 1.0) * float(COAT_SIZE - 1);
+    int i = min(int(x), COAT_SIZE - 2);
+    return mix(coatReflectance[i], coatReflectance[i + 1], x - float(i));
+}
+
+vec3 perturbed(vec3 n) {
+    // the tangent frame from screen-space derivatives of position and uv (no tangent
+    // attribute needed); tangent = d position / d u, bitangent = d position / d v
+    vec3 dp1 = dFdx(vWorldPosition), dp2 = dFdy(vWorldPosition);
+    vec2 duv1 = dFdx(vUv), duv2 = dFdy(vUv);
+    vec3 t = dp1 * duv2.y - dp2 * duv1.y;
+    vec3 b = dp2 * duv1.x - dp1 * duv2.x;
+    float det = duv1.x * duv2.y - duv2.x * duv1.y;
+    t = normalize(t - n * dot(n, t)) * sign(det);
+    b = normalize(b - n * dot(n, b) - t * dot(t, b)) * sign(det);
+    vec3 m = texture(normalMap, vUv).xyz * 2.0 - 1.0;
+    return normalize(m.x * t + m.y * b + m.z * n);
+}
+
+void main() {
+    vec3 n = normalize(vWorldNormal);
+    if (useNormalMap) n = perturbed(n);
+    vec3 v = normalize(cameraPosition - vWorldPosition);
+    vec3 albedo = texture(albedoMap, vUv).rgb;
+    float r = roughness * texture(roughnessMap, vUv).g;
+    vec3 radiance = vec3(0.0);
+    for (int i = 0; i < MAX_LIGHTS; ++i) {
+        if (i >= lightCount) break;
+        vec3 toLight = lightPosition[i] - vWorldPosition;
+        float d2 = dot(toLight, toLight);
+        vec3 l = toLight / sqrt(d2);
+        float cosL = dot(n, l), cosV = dot(n, v);
+        if (cosL <= 0.0 || cosV <= 0.0) continue;
+        float kd = 1.0;
+        if (coat && ior != 1.0)
+            kd = (1.0 - coatR(cosL)) * (1.0 - coatR(cosV)) / (ior * ior * (1.0 - coatInternal));
+        vec3 diffuse = albedo / PI * (kd - 1.0);   // lightsimBRDF holds albedo / PI once
+        radiance += (lightsimBRDF(n, v, l, albedo, r, ior) + diffuse) * cosL / d2
+                  * lightIntensity[i];
+    }
+    fragColor = vec4(radiance, 1.0);  // cd/m^2: tone-map before display
+}
+"""
+
+_THREE_MODULE = """\
+// lightsim reference shader for three.js: a ShaderMaterial (GLSL ES 3.0, glslVersion GLSL3)
+// computing equation (1) of the reference workflow in absolute units (cd/m^2 from lights in
+// cd). Generated by lightsim (`lightsim validate export-shader --lang threejs`).
+export const MAX_LIGHTS = 8;
+export const vertexShader = `{vertex}`;
+export const fragmentShader = `{fragment}`;
+
+function white(THREE) {{
+  const texture = new THREE.DataTexture(new Uint8Array([255, 255, 255, 255]), 1, 1);
+  texture.needsUpdate = true;
+  return texture;
+}}
+
+// options: albedoMap (linear), normalMap, roughnessMap (G), roughness (1), ior (1.55),
+// coat (false) with coatReflectance (32 values) and coatInternal, lights: [{{position: [x, y,
+// z] m, intensity: [r, g, b] cd}}] (at most MAX_LIGHTS).
+export function lightsimUniforms(THREE, options) {{
+  const lights = options.lights || [];
+  if (lights.length > MAX_LIGHTS) throw new Error(`at most ${{MAX_LIGHTS}} lights`);
+  const pad = (list) => list.concat(Array(MAX_LIGHTS - list.length).fill([0, 0, 0]))
+    .map((p) => new THREE.Vector3(...p));
+  return {{
+    albedoMap: {{value: options.albedoMap || white(THREE)}},
+    normalMap: {{value: options.normalMap || white(THREE)}},
+    roughnessMap: {{value: options.roughnessMap || white(THREE)}},
+    useNormalMap: {{value: Boolean(options.normalMap)}},
+    roughness: {{value: options.roughness ?? 1.0}},
+    ior: {{value: options.ior ?? 1.55}},
+    coat: {{value: Boolean(options.coat)}},
+    coatReflectance: {{value: options.coatReflectance || Array(32).fill(0)}},
+    coatInternal: {{value: options.coatInternal ?? 0.0}},
+    lightCount: {{value: lights.length}},
+    lightPosition: {{value: pad(lights.map((l) => l.position))}},
+    lightIntensity: {{value: pad(lights.map((l) => l.intensity))}},
+  }};
+}}
+
+export function lightsimMaterial(THREE, options = {{}}) {{
+  return new THREE.ShaderMaterial({{glslVersion: THREE.GLSL3, vertexShader, fragmentShader,
+                                   uniforms: lightsimUniforms(THREE, options)}});
+}}
+"""
+
+
+def coat_table(roughness: float, ior: float) -> dict:
+    """The three.js material's ``coatReflectance`` (R(mu) on 32 mu from 1e-4 to 1) and
+    ``coatInternal`` (F_dr) for a uniform perceptual ``roughness`` and ``ior``: the tables of
+    the numpy shader's ``coat`` model."""
+    import numpy as np
+
+    from lightsim.validate.shader import internal_diffuse_reflectance, rough_reflectance
+
+    alpha = max(float(roughness) ** 2, 1e-4)
+    mu = np.linspace(1e-4, 1.0, 32)
+    return {"coatReflectance": [float(v) for v in rough_reflectance(mu, alpha, ior)],
+            "coatInternal": internal_diffuse_reflectance(alpha, ior)}
+
+
+def _three_module() -> str:
+    return _THREE_MODULE.format(vertex=_THREE_VERTEX,
+                                fragment=_BRDF_GLSL + _THREE_FRAGMENT)
+
+
 LANGUAGES = {
     "glsl": lambda: "#version 300 es\nprecision highp float;\n" + _BRDF_GLSL + _MAIN_GLSL,
     "hlsl": lambda: _to_hlsl(_BRDF_GLSL) + _MAIN_HLSL,
+    "threejs": _three_module,
 }
 """Language -> source generator."""
 
 
 def shader_source(language: str) -> str:
-    """Fragment shader source of the reference shader in ``glsl`` or ``hlsl``."""
+    """Source of the reference shader: a ``glsl`` or ``hlsl`` fragment shader, or the
+    ``threejs`` ES module."""
     try:
         return LANGUAGES[language]()
     except KeyError:
