@@ -160,6 +160,32 @@ def test_exported_shaders_compile(tmp_path, lang, args):
     assert result.returncode == 0, result.stdout + result.stderr
 
 
+def test_the_unity_include_compiles_as_a_custom_function_node(tmp_path):
+    """The include's ``LightsimShade_float`` and ``_half`` (Shader Graph's Custom Function
+    signature: inputs, then ``out`` Radiance) called from a pixel shader, compiled as HLSL."""
+    validator = shutil.which("glslangValidator")
+    if validator is None:
+        pytest.fail("glslangValidator is missing: the Makefile bootstrap installs glslang-tools")
+    include = tmp_path / "lightsim_unity.hlsl"
+    assert main(["validate", "export-shader", "--lang", "unity", "--out", str(include)]) == 0
+    stub = tmp_path / "stub.hlsl"
+    stub.write_text(
+        '#include "lightsim_unity.hlsl"\n'
+        "float4 main(float4 position : SV_Position, float3 world : TEXCOORD0,\n"
+        "            float3 normal : TEXCOORD1) : SV_Target {\n"
+        "    float3 r; half3 h;\n"
+        "    LightsimShade_float(world, normal, float3(0, 0, 2), float3(0.5, 0.4, 0.3), 0.3,\n"
+        "                        1.55, 1.0, 0.6, float3(0.4, 0.3, 0.8), float3(5, 4, 3), r);\n"
+        "    LightsimShade_half((half3)world, (half3)normal, half3(0, 0, 2),\n"
+        "                       half3(0.5, 0.4, 0.3), 0.3, 1.55, 1.0, 0.6,\n"
+        "                       half3(0.4, 0.3, 0.8), half3(5, 4, 3), h);\n"
+        "    return float4(r + (float3)h, 1.0);\n}\n")
+    result = subprocess.run([validator, "-D", "-V", "-e", "main", "-S", "frag", "-o",
+                             str(tmp_path / "out.spv"), str(stub)], capture_output=True,
+                            text=True, cwd=tmp_path)
+    assert result.returncode == 0, result.stdout + result.stderr
+
+
 def _normal_mapped_painting(path):
     """The painting with a normal map of vertical ridges (normals tilted +-25 deg about Y)."""
     from pxr import Gf, Sdf, UsdGeom, UsdShade

@@ -172,7 +172,7 @@ def add_commands(commands) -> None:
 
     validate = commands.add_parser(
         "validate", help="a real-time shader's image against the ground truth; or "
-                         "'validate export-shader --lang glsl|hlsl|threejs'")
+                         "'validate export-shader --lang glsl|hlsl|unity|threejs'")
     validate.add_argument("target", help="SCENE (.usd*) or 'export-shader'")
     validate.add_argument("--candidate", help="image file (EXR/PNG/TIFF) or 'builtin'")
     validate.add_argument("--out", help="output folder (export-shader: a file)")

@@ -2,7 +2,10 @@
 
 The functions are the same model (Lambert + GGX, Smith height-correlated, exact dielectric
 Fresnel for the paint's ior, point lights with intensity in cd scale): ``glsl`` is a standalone
-GLSL ES 3.0 fragment shader, ``hlsl`` a pixel shader for Unity, and ``threejs`` an ES module for
+GLSL ES 3.0 fragment shader, ``hlsl`` a pixel shader, ``unity`` an HLSL include whose
+``LightsimShade_float`` / ``_half`` is a Shader Graph Custom Function node (one light; the
+coat's interface transmittance from the Fresnel term at the light's and the view's incidence,
+which the rough-interface table refines), and ``threejs`` an ES module for
 three.js (``lightsimMaterial(THREE, options)``: a ``ShaderMaterial`` with ``glslVersion:
 THREE.GLSL3``, its vertex shader, albedo, tangent-space normal and roughness maps, and the
 varnish coat's diffuse weighting as :func:`lightsim.validate.shader.shade`'s ``coat`` model,
@@ -128,6 +131,49 @@ float4 main(PixelInput input) : SV_Target {
     }
     return float4(radiance, 1.0);  // cd/m^2: tone-map before display
 }
+"""
+
+_UNITY_INCLUDE = """
+// Unity Shader Graph: a Custom Function node (Type File, Name LightsimShade) with inputs
+// WorldPosition, WorldNormal (unit), CameraPosition (Vector3, metres), Albedo (linear),
+// Roughness (perceptual), Ior, Coat (0 or 1), CoatInternal, LightPosition, LightIntensity (cd)
+// and output Radiance (cd/m^2, one light; add the nodes of several lights). With Coat 1 the
+// varnish's transmittance is the smooth interface's 1 - F at the light's and the view's
+// incidence (the numpy and three.js shaders use the rough interface's table) and
+// CoatInternal its internal reflectance F_dr (lightsim's coat_table); Coat 0 is equation (1)
+// as published.
+#ifndef LIGHTSIM_SHADE_INCLUDED
+#define LIGHTSIM_SHADE_INCLUDED
+
+void LightsimShade_float(float3 WorldPosition, float3 WorldNormal, float3 CameraPosition,
+                         float3 Albedo, float Roughness, float Ior, float Coat,
+                         float CoatInternal, float3 LightPosition, float3 LightIntensity,
+                         out float3 Radiance) {
+    float3 n = normalize(WorldNormal);
+    float3 v = normalize(CameraPosition - WorldPosition);
+    float3 toLight = LightPosition - WorldPosition;
+    float d2 = dot(toLight, toLight);
+    float3 l = toLight / sqrt(d2);
+    float cosL = dot(n, l), cosV = dot(n, v);
+    Radiance = float3(0.0, 0.0, 0.0);
+    if (cosL <= 0.0 || cosV <= 0.0) return;
+    float kd = 1.0;
+    if (Coat > 0.5 && Ior != 1.0)
+        kd = (1.0 - fresnelDielectric(cosL, Ior)) * (1.0 - fresnelDielectric(cosV, Ior))
+           / (Ior * Ior * (1.0 - CoatInternal));
+    float3 brdf = lightsimBRDF(n, v, l, Albedo, Roughness, Ior) + Albedo / PI * (kd - 1.0);
+    Radiance = brdf * cosL / d2 * LightIntensity;
+}
+
+void LightsimShade_half(half3 WorldPosition, half3 WorldNormal, half3 CameraPosition,
+                        half3 Albedo, half Roughness, half Ior, half Coat, half CoatInternal,
+                        half3 LightPosition, half3 LightIntensity, out half3 Radiance) {
+    float3 radiance;
+    LightsimShade_float(WorldPosition, WorldNormal, CameraPosition, Albedo, Roughness, Ior,
+                        Coat, CoatInternal, LightPosition, LightIntensity, radiance);
+    Radiance = (half3)radiance;
+}
+#endif
 """
 
 _THREE_VERTEX = """\
@@ -276,6 +322,7 @@ LANGUAGES = {
     "glsl": lambda: "#version 300 es\nprecision highp float;\n" + _BRDF_GLSL + _MAIN_GLSL,
     "hlsl": lambda: _to_hlsl(_BRDF_GLSL) + _MAIN_HLSL,
     "threejs": _three_module,
+    "unity": lambda: _to_hlsl(_BRDF_GLSL) + _UNITY_INCLUDE,
 }
 """Language -> source generator."""
 
