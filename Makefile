@@ -23,15 +23,16 @@ $(STAMP): pyproject.toml .ci/bootstrap-system
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e ".[test]"
+	# the real-time viewer's three.js and the bundler that makes it open from the file system
+	npm install --silent --no-audit --no-fund --prefix $(VENV)/node three@0.187.0 esbuild@0.25.12
 	@touch $(STAMP)
 
 # What only the tests need: pyvista (the preview's 3-D view, optional at run time), the Khronos
-# glTF validator and three.js (npm) and Blender (the bpy wheel, in its own venv), which open the
-# painting assets and run the exported shader as other clients would.
+# glTF validator (npm) and Blender (the bpy wheel, in its own venv), which open the painting
+# assets as other clients would.
 $(TEST_TOOLS): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e ".[test,preview]"
-	npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@2.0.0-dev.3.10 \
-		three@0.187.0
+	npm install --silent --no-audit --no-fund --prefix $(VENV)/node gltf-validator@2.0.0-dev.3.10
 	@test -x $(VENV)/blender/bin/python || $(PYTHON) -m venv $(VENV)/blender
 	$(VENV)/blender/bin/python -m pip install --quiet bpy==4.2.23
 	@touch $(TEST_TOOLS)

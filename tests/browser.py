@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 
 
-def headless_chromium(profile: Path, window: str = "900,900"):
+def headless_chromium(profile: Path, window: str = "900,900", extra: tuple = ()):
     """A selenium Chrome driver on Debian's chromium; fails (not skips) when it is missing."""
     webdriver = pytest.importorskip("selenium.webdriver")
     from selenium.webdriver.chrome.service import Service
@@ -22,6 +22,6 @@ def headless_chromium(profile: Path, window: str = "900,900"):
     for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic",
                  "--no-first-run", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync",
-                 f"--user-data-dir={profile}", f"--window-size={window}"):
+                 f"--user-data-dir={profile}", f"--window-size={window}", *extra):
         options.add_argument(flag)
     return webdriver.Chrome(service=Service(executable_path=driver_path), options=options)

@@ -107,6 +107,17 @@ def _flicker(args) -> int:
     return 0
 
 
+def _view(args) -> int:
+    from lightsim.view.viewer import write_viewer
+
+    result = write_viewer(args.scene, args.out, camera=args.camera,
+                          variant_set=args.variant_set, size=args.size, force=args.force)
+    print(f"{result['out']}/index.html: {', '.join(result['hypotheses'])}")
+    for name, why in result["missing"].items():
+        print(f"not in the viewer: {name} ({why})", file=sys.stderr)
+    return 0
+
+
 def add_commands(commands) -> None:
     from lightsim.render import QUALITY_PRESETS
     from lightsim.validate.shader import DIFFUSE_MODELS
@@ -162,6 +173,19 @@ def add_commands(commands) -> None:
                          help="show the frames as rendered (the EXRs never are denoised)")
     flicker.add_argument("--force", action="store_true", help="overwrite existing outputs")
     flicker.set_defaults(func=_flicker)
+
+    view = commands.add_parser(
+        "view", help="a self-contained web viewer (three.js) of the scene's lighting "
+                     "hypotheses, with lightsim's shader")
+    view.add_argument("scene", help=".usd, .usda, .usdc or .usdz file")
+    view.add_argument("--out", required=True, help="output folder (index.html opens offline)")
+    view.add_argument("--camera", metavar="PRIM", help="where the visitor starts")
+    view.add_argument("--variant-set", default="lighting",
+                      help="the variant set whose variants are the hypotheses (lighting)")
+    view.add_argument("--size", type=resolution, default=(1280, 720), metavar="WxH",
+                      help="canvas size (1280x720)")
+    view.add_argument("--force", action="store_true", help="overwrite existing outputs")
+    view.set_defaults(func=_view)
 
     selftest = commands.add_parser("selftest", help="render the closed-form cases, z-tested")
     selftest.add_argument("--spp", type=count(1), default=256, help="samples per pixel (256)")

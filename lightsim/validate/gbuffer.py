@@ -156,7 +156,7 @@ def scene_point_lights(info) -> list:
             xyz = spectra.K_M * np.trapezoid(intensity[:, None] * spectra.cmfs_xyz(),
                                              spectra.WAVELENGTHS_NM, axis=0)
             lights.append(PointLight(position, xyz_to_rec709(xyz)))
-        elif prim.HasAPI(UsdLux.LightAPI):
+        elif prim.HasAPI(UsdLux.LightAPI) and prim.GetTypeName() != "PortalLight":
             raise SceneError("the built-in shader handles SphereLights only; this light is "
                              f"a {prim.GetTypeName()}", prim_path=str(prim.GetPath()),
                              file=str(info.path))

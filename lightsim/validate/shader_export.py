@@ -204,10 +204,21 @@ uniform float coatInternal;      // F_dr, its cosine-weighted internal reflectan
 uniform int lightCount;
 uniform vec3 lightPosition[MAX_LIGHTS];   // metres
 uniform vec3 lightIntensity[MAX_LIGHTS];  // cd, linear Rec.709
+uniform vec3 lightAxis[MAX_LIGHTS];       // a spot's beam direction (unit, world)
+uniform vec2 lightCone[MAX_LIGHTS];       // (cutoff, beam width) half-angles, rad; pi: none
 in vec3 vWorldPosition;
 in vec3 vWorldNormal;
 in vec2 vUv;
 out vec4 fragColor;
+
+float spotFalloff(int i, vec3 l) {
+    // Mitsuba's spot: 1 inside the beam, linear in angle to 0 at the cutoff
+    vec2 cone = lightCone[i];
+    if (cone.x >= 3.14159) return 1.0;
+    float theta = acos(clamp(dot(-l, lightAxis[i]), -1.0, 1.0));
+    if (theta >= cone.x) return 0.0;
+    return theta <= cone.y ? 1.0 : (cone.x - theta) / max(cone.x - cone.y, 1e-6);
+}
 
 float coatR(float mu) {
     float x = clamp((mu - 1e-4) / (1.0 - 1e-4), 0.0, 1.0) * float(COAT_SIZE - 1);
@@ -230,9 +241,10 @@ vec3 perturbed(vec3 n) {
 }
 
 void main() {
-    vec3 n = normalize(vWorldNormal);
-    if (useNormalMap) n = perturbed(n);
     vec3 v = normalize(cameraPosition - vWorldPosition);
+    vec3 n = normalize(vWorldNormal);
+    if (dot(n, v) < 0.0) n = -n;     // two-sided, as lightsim's BSDFs: the seen side is lit
+    if (useNormalMap) n = perturbed(n);
     vec3 albedo = texture(albedoMap, vUv).rgb;
     float r = roughness * texture(roughnessMap, vUv).g;
     vec3 radiance = vec3(0.0);
@@ -248,7 +260,7 @@ void main() {
             kd = (1.0 - coatR(cosL)) * (1.0 - coatR(cosV)) / (ior * ior * (1.0 - coatInternal));
         vec3 diffuse = albedo / PI * (kd - 1.0);   // lightsimBRDF holds albedo / PI once
         radiance += (lightsimBRDF(n, v, l, albedo, r, ior) + diffuse) * cosL / d2
-                  * lightIntensity[i];
+                  * lightIntensity[i] * spotFalloff(i, l);
     }
     fragColor = vec4(radiance, 1.0);  // cd/m^2: tone-map before display
 }
@@ -270,7 +282,8 @@ function white(THREE) {{
 
 // options: albedoMap (linear), normalMap, roughnessMap (G), roughness (1), ior (1.55),
 // coat (false) with coatReflectance (32 values) and coatInternal, lights: [{{position: [x, y,
-// z] m, intensity: [r, g, b] cd}}] (at most MAX_LIGHTS).
+// z] m, intensity: [r, g, b] cd, and for a spot axis: [x, y, z] and cone: [cutoff, beam]
+// half-angles in radians}}] (at most MAX_LIGHTS).
 export function lightsimUniforms(THREE, options) {{
   const lights = options.lights || [];
   if (lights.length > MAX_LIGHTS) throw new Error(`at most ${{MAX_LIGHTS}} lights`);
@@ -289,6 +302,10 @@ export function lightsimUniforms(THREE, options) {{
     lightCount: {{value: lights.length}},
     lightPosition: {{value: pad(lights.map((l) => l.position))}},
     lightIntensity: {{value: pad(lights.map((l) => l.intensity))}},
+    lightAxis: {{value: pad(lights.map((l) => l.axis || [0, -1, 0]))}},
+    lightCone: {{value: lights.map((l) => new THREE.Vector2(...(l.cone || [Math.PI, Math.PI])))
+      .concat(Array(MAX_LIGHTS - lights.length).fill(0).map(() => new THREE.Vector2(Math.PI,
+                                                                                   Math.PI)))}},
   }};
 }}
 

@@ -1,0 +1,323 @@
+"""``lightsim view``: a self-contained web viewer of a scene's lighting hypotheses.
+
+The output folder holds ``index.html``, ``viewer.js`` (three.js 0.187, its glTF loader and
+lightsim's shader module, bundled by esbuild into one classic script, so the page opens from
+the file system, where browsers refuse ES modules) and ``scenes.js`` (every hypothesis: its
+glTF as base64, its materials, lights, camera and display pass, :mod:`lightsim.view.export`).
+The page draws the scene with the reference shader into a float target, then tone-maps it
+(:mod:`lightsim.view.display`) to the canvas; the visitor walks at eye height (W A S D or the
+arrows, drag to look), the flames flicker with their abacus series, and a menu switches the
+hypothesis. Without WebGL 2 the page says so instead of showing a black canvas.
+
+three.js and esbuild come from npm into the virtual environment's ``node`` folder (``make
+bootstrap``); they are copied into the output, not into the project.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import logging
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+from lightsim.errors import SceneError
+
+__all__ = ["NODE_MODULES", "VARIANT_SET", "write_viewer"]
+
+LOGGER = logging.getLogger(__name__)
+
+NODE_MODULES = Path(sys.prefix) / "node" / "node_modules"
+VARIANT_SET = "lighting"
+EYE_HEIGHT_M = 1.6
+
+_ENTRY = r"""
+import * as THREE from "three";
+import {GLTFLoader} from "three/examples/jsm/loaders/GLTFLoader.js";
+import {lightsimMaterial, MAX_LIGHTS} from "./lightsim_shader.js";
+
+const data = window.LIGHTSIM_VIEW;
+const canvas = document.getElementById("view");
+const note = document.getElementById("message");
+window.lightsimFrames = 0;
+
+function fail(text) {
+  note.textContent = text; note.style.display = "block"; canvas.style.display = "none";
+  window.lightsimReady = "failed";
+}
+
+const DISPLAY_FRAGMENT = `
+uniform sampler2D source;
+uniform mat3 toDisplay;
+uniform float shoulderWhite;
+in vec2 vUv;
+out vec4 fragColor;
+float encode(float c) {
+  return c <= 0.0031308 ? 12.92 * c : 1.055 * pow(c, 1.0 / 2.4) - 0.055;
+}
+void main() {
+  vec3 rgb = toDisplay * texture(source, vUv).rgb;
+  float y = max(dot(rgb, vec3(0.2126, 0.7152, 0.0722)), 0.0);
+  float mapped = y * (1.0 + y / (shoulderWhite * shoulderWhite)) / (1.0 + y);
+  rgb = max(rgb * (y > 0.0 ? mapped / y : 0.0), 0.0);
+  rgb /= max(max(rgb.r, max(rgb.g, rgb.b)), 1.0);
+  fragColor = vec4(encode(rgb.r), encode(rgb.g), encode(rgb.b), 1.0);
+}`;
+const DISPLAY_VERTEX = `
+out vec2 vUv;
+void main() { vUv = uv; gl_Position = vec4(position.xy, 0.0, 1.0); }`;
+
+function texture(uri, colour, manager) {
+  const t = new THREE.TextureLoader(manager).load(uri);
+  t.flipY = false;                                  // glTF's uv origin: the top-left
+  t.colorSpace = colour ? THREE.SRGBColorSpace : THREE.NoColorSpace;
+  t.wrapS = t.wrapT = THREE.RepeatWrapping;
+  t.anisotropy = 4;
+  return t;
+}
+
+function flat(rgb) {
+  const t = new THREE.DataTexture(new Float32Array([...rgb, 1]), 1, 1, THREE.RGBAFormat,
+                                  THREE.FloatType);
+  t.minFilter = t.magFilter = THREE.NearestFilter;  // float textures need not be filterable
+  t.generateMipmaps = false;
+  t.needsUpdate = true;
+  return t;
+}
+
+function start() {
+  const renderer = new THREE.WebGLRenderer({canvas, antialias: false,
+                                            preserveDrawingBuffer: true});
+  renderer.setSize(data.width, data.height, false);
+  const target = new THREE.WebGLRenderTarget(data.width, data.height,
+                                             {type: THREE.FloatType});
+  const camera = new THREE.PerspectiveCamera(50, data.width / data.height, 0.02, 100);
+  const pass = new THREE.ShaderMaterial({glslVersion: THREE.GLSL3, vertexShader: DISPLAY_VERTEX,
+    fragmentShader: DISPLAY_FRAGMENT, uniforms: {source: {value: target.texture},
+    toDisplay: {value: new THREE.Matrix3()}, shoulderWhite: {value: 4.0}}});
+  const screen = new THREE.Scene();
+  const quad = new THREE.Mesh(new THREE.PlaneGeometry(2, 2), pass);
+  quad.frustumCulled = false;                       // drawn in clip space, whatever the camera
+  screen.add(quad);
+  const flat_camera = new THREE.OrthographicCamera(-1, 1, 1, -1, 0, 1);
+  const scenes = {};
+  let current = null, yaw = 0, pitch = 0;
+
+  function build(hypothesis, done) {
+    const manager = new THREE.LoadingManager();
+    const bytes = Uint8Array.from(atob(hypothesis.glb), (c) => c.charCodeAt(0));
+    new GLTFLoader().parse(bytes.buffer, "", (gltf) => {
+      const materials = [];
+      gltf.scene.traverse((object) => {
+        if (!object.isMesh) return;
+        const entry = hypothesis.materials[parseInt(object.name, 10)];
+        if (!entry) return;
+        const material = lightsimMaterial(THREE, {
+          albedoMap: entry.albedoMap ? texture(entry.albedoMap, true, manager)
+                                     : flat(entry.albedo),
+          normalMap: entry.normalMap ? texture(entry.normalMap, false, manager) : null,
+          roughness: entry.roughness, ior: entry.ior,
+          lights: hypothesis.lights.slice(0, MAX_LIGHTS)});
+        material.side = THREE.DoubleSide;
+        object.material = material;
+        materials.push(material);
+      });
+      const built = {scene: gltf.scene, materials, hypothesis};
+      let pending = false;
+      manager.onStart = () => { pending = true; };
+      manager.onLoad = () => done(built);
+      setTimeout(() => { if (!pending) done(built); }, 0);
+    }, (error) => fail("The scene could not be read: " + error));
+  }
+
+  function show(name) {
+    const go = (built) => {
+      scenes[name] = built; current = built;
+      const h = built.hypothesis;
+      const m = h.display.matrix;
+      pass.uniforms.toDisplay.value.set(m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2],
+                                        m[2][0], m[2][1], m[2][2]);
+      pass.uniforms.shoulderWhite.value = h.display.shoulder_white;
+      document.getElementById("caption").textContent = name + ": eye adapted to " +
+        h.display.adaptation_cd_m2.toPrecision(3) + " cd/m², " + h.lights.length + " lights";
+    };
+    if (scenes[name]) go(scenes[name]); else build(data.hypotheses[name], go);
+  }
+
+  const start_view = data.camera;
+  camera.position.set(...start_view.origin);
+  const half_x = Math.tan(start_view.fov_x_deg * Math.PI / 360);
+  camera.fov = 360 / Math.PI * Math.atan(half_x * data.height / data.width);
+  camera.updateProjectionMatrix();
+  yaw = Math.atan2(-start_view.forward[0], -start_view.forward[2]);
+  pitch = Math.asin(start_view.forward[1]);
+  const keys = new Set();
+  window.addEventListener("keydown", (e) => keys.add(e.key.toLowerCase()));
+  window.addEventListener("keyup", (e) => keys.delete(e.key.toLowerCase()));
+  let drag = null;
+  canvas.addEventListener("pointerdown", (e) => { drag = [e.clientX, e.clientY]; });
+  window.addEventListener("pointerup", () => { drag = null; });
+  window.addEventListener("pointermove", (e) => {
+    if (!drag) return;
+    yaw -= (e.clientX - drag[0]) * 0.004; pitch -= (e.clientY - drag[1]) * 0.004;
+    pitch = Math.max(-1.4, Math.min(1.4, pitch)); drag = [e.clientX, e.clientY];
+  });
+  const select = document.getElementById("hypothesis");
+  select.addEventListener("change", () => show(select.value));
+  show(select.value);
+  const clock = new THREE.Clock();
+  function frame() {
+    requestAnimationFrame(frame);
+    if (!current) return;
+    const dt = Math.min(clock.getDelta(), 0.1), t = clock.elapsedTime;
+    const forward = new THREE.Vector3(-Math.sin(yaw), 0, -Math.cos(yaw));
+    const right = new THREE.Vector3(-forward.z, 0, forward.x);
+    const step = 1.2 * dt;
+    if (keys.has("w") || keys.has("arrowup")) camera.position.addScaledVector(forward, step);
+    if (keys.has("s") || keys.has("arrowdown")) camera.position.addScaledVector(forward, -step);
+    if (keys.has("d") || keys.has("arrowright")) camera.position.addScaledVector(right, step);
+    if (keys.has("a") || keys.has("arrowleft")) camera.position.addScaledVector(right, -step);
+    if (keys.size) camera.position.y = data.eye_height_m;
+    camera.rotation.set(pitch, yaw, 0, "YXZ");
+    const lights = current.hypothesis.lights.slice(0, MAX_LIGHTS);
+    for (const material of current.materials) {
+      lights.forEach((light, i) => {
+        const series = light.flicker, k = series ? series[Math.floor(t * data.flicker_hz)
+                                                         % series.length] : 1.0;
+        material.uniforms.lightIntensity.value[i].set(...light.intensity).multiplyScalar(k);
+      });
+    }
+    renderer.setRenderTarget(target);
+    renderer.render(current.scene, camera);
+    renderer.setRenderTarget(null);
+    renderer.render(screen, flat_camera);
+    window.lightsimFrames += 1;
+    if (window.lightsimFrames > 2) window.lightsimReady = true;
+  }
+  frame();
+  // The radiance the shader computed (cd/m^2, linear Rec.709, rows from the bottom), for the
+  // validation against the path tracer.
+  window.lightsimRadiance = () => {
+    renderer.setRenderTarget(target);
+    renderer.render(current.scene, camera);
+    const pixels = new Float32Array(data.width * data.height * 4);
+    renderer.readRenderTargetPixels(target, 0, 0, data.width, data.height, pixels);
+    renderer.setRenderTarget(null);
+    return Array.from(pixels);
+  };
+}
+
+const probe = document.createElement("canvas").getContext("webgl2");
+if (!probe) fail("This viewer needs WebGL 2, which this browser does not offer or has turned " +
+                 "off. Open it in a current Firefox, Chrome, Edge or Safari, with hardware " +
+                 "acceleration (or software WebGL) allowed.");
+else start();
+"""
+
+_PAGE = """<!doctype html>
+<html lang="en"><head><meta charset="utf-8"><title>{title}</title>
+<style>
+body {{ margin: 0; font-family: system-ui, sans-serif; background: #111; color: #ddd; }}
+header {{ padding: 0.5em 1em; }} canvas {{ display: block; }}
+#message {{ display: none; margin: 2em; padding: 1em; background: #422; color: #fdd;
+  max-width: 40em; }}
+</style></head><body>
+<header><b>{title}</b> — <label>hypothesis <select id="hypothesis">{options}</select></label>
+<span id="caption"></span><br><small>W A S D or the arrows walk at eye height; drag to look.
+The shader is lightsim's reference equation (Lambert + GGX, Fresnel for the paint's ior), point
+lights of the abacus's intensity, flickering; tone mapped by the photopic model of
+<code>lightsim tonemap</code>. {missing}</small></header>
+<div id="message"></div>
+<canvas id="view" width="{width}" height="{height}"></canvas>
+<script src="scenes.js"></script>
+<script src="viewer.js"></script>
+</body></html>
+"""
+
+
+def _bundle(folder: Path) -> None:
+    """``folder/viewer.js``: the viewer's code, three.js and its glTF loader in one script."""
+    from lightsim.validate.shader_export import shader_source
+
+    esbuild = NODE_MODULES / ".bin" / "esbuild"
+    if not (NODE_MODULES / "three" / "build" / "three.module.js").is_file() or not \
+            esbuild.is_file():
+        raise SceneError(f"three.js and esbuild are not in {NODE_MODULES}: run `make "
+                         "bootstrap` (it runs npm install three@0.187.0 esbuild@0.25.12 there)")
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        (work / "entry.js").write_text(_ENTRY)
+        (work / "lightsim_shader.js").write_text(shader_source("threejs"))
+        result = subprocess.run(
+            [str(esbuild), str(work / "entry.js"), "--bundle", "--format=iife", "--minify",
+             "--log-level=error", f"--outfile={folder / 'viewer.js'}"],
+            capture_output=True, text=True, env={**os.environ, "NODE_PATH": str(NODE_MODULES)})
+        if result.returncode != 0:
+            raise RuntimeError(f"esbuild failed: {result.stderr.strip()}")
+
+
+def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: str = VARIANT_SET,
+                 size: tuple[int, int] = (1280, 720), force: bool = False) -> dict:
+    """Write the viewer of every hypothesis of ``variant_set`` the viewer can show.
+
+    Returns
+    -------
+    dict
+        ``{"hypotheses": [names], "missing": {name: why}, "out": folder}``.
+
+    Raises
+    ------
+    SceneError
+        No hypothesis the viewer can show; a bad scene; three.js or esbuild missing.
+    """
+    from lightsim.output import OutputSet
+    from lightsim.usd.stage import open_stage
+    from lightsim.view.display import display_parameters
+    from lightsim.view.export import FLICKER_HZ, export_view
+
+    info = open_stage(scene_path)
+    root = info.stage.GetDefaultPrim()
+    names = (list(root.GetVariantSets().GetVariantSet(variant_set).GetVariantNames())
+             if root and root.GetVariantSets().HasVariantSet(variant_set) else [None])
+    output = OutputSet(out_dir, ["index.html", "viewer.js", "scenes.js"], force)
+    hypotheses, missing, camera_view = {}, {}, None
+    for name in names:
+        variants = {variant_set: name} if name else {}
+        label = name or "scene"
+        try:
+            view = export_view(scene_path, variants, camera)
+        except SceneError as error:
+            if "point lights only" not in str(error):
+                raise
+            missing[label] = ("a sun, sky, distant or area light: the viewer has point "
+                              "lights only so far")
+            LOGGER.warning("%s: not in the viewer (%s)", label, missing[label])
+            continue
+        view.display = display_parameters(scene_path, variants, camera)
+        camera_view = camera_view or view.camera
+        hypotheses[label] = {"glb": base64.b64encode(view.glb).decode("ascii"),
+                             "materials": view.materials, "lights": view.lights,
+                             "display": view.display}
+    if not hypotheses:
+        raise SceneError(f"no hypothesis of {variant_set!r} has only point lights, which is "
+                         "what the viewer shows so far", file=str(scene_path))
+    width, height = size
+    data = {"hypotheses": hypotheses, "camera": camera_view, "width": width, "height": height,
+            "eye_height_m": EYE_HEIGHT_M, "flicker_hz": FLICKER_HZ}
+    import html
+
+    options = "".join(f'<option value="{html.escape(n)}">{html.escape(n)}</option>'
+                      for n in hypotheses)
+    note = ("Not in the viewer yet (it has point lights only): "
+            + ", ".join(html.escape(n) for n in missing) + ".") if missing else ""
+    with output as stage:
+        _bundle(stage)
+        (stage / "scenes.js").write_text("window.LIGHTSIM_VIEW = "
+                                         + json.dumps(data).replace("</", "<\\/") + ";\n")
+        (stage / "index.html").write_text(_PAGE.format(
+            title=html.escape(f"{Path(scene_path).name}: lightsim viewer"), options=options,
+            width=width, height=height, missing=note))
+    return {"hypotheses": list(hypotheses), "missing": missing, "out": str(output.folder)}

@@ -1,0 +1,147 @@
+"""``lightsim view``: the camerino's viewer opened from the file system in headless Chromium
+(SwiftShader WebGL 2), its hypotheses switched, its direct light against the numpy reference
+shader on the path tracer's G-buffer, and the message a browser without WebGL shows."""
+
+from __future__ import annotations
+
+import io
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CAMERINO = ROOT / "scenes" / "camerino.usda"
+CAMERA = "/Camerino/Cameras/Visitor"
+SIZE = (320, 180)
+
+
+@pytest.fixture(scope="module")
+def viewer(tmp_path_factory):
+    from lightsim.view.viewer import write_viewer
+
+    out = tmp_path_factory.mktemp("viewer")
+    result = write_viewer(CAMERINO, out, camera=CAMERA, size=SIZE)
+    return out, result
+
+
+def _open(browser, out):
+    browser.get((out / "index.html").as_uri())
+    t0 = time.monotonic()
+    while browser.execute_script("return window.lightsimReady || null") is None:
+        assert time.monotonic() - t0 < 90, "the viewer never drew a frame"
+        time.sleep(0.2)
+
+
+def _canvas(browser) -> np.ndarray:
+    from PIL import Image
+
+    data = browser.execute_script(
+        "return document.getElementById('view').toDataURL('image/png').split(',')[1]")
+    import base64
+
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(data))).convert("RGB"), float)
+
+
+def test_the_viewer_opens_from_the_file_system_and_switches_hypotheses(viewer, tmp_path):
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    from tests.browser import headless_chromium
+
+    out, result = viewer
+    assert {"night_candles", "night_torches", "museum_led"} <= set(result["hypotheses"])
+    assert "day" in result["missing"]                    # sun and sky: not in the viewer yet
+    browser = headless_chromium(tmp_path / "profile", "400,300")
+    try:
+        _open(browser, out)
+        assert browser.execute_script("return window.lightsimReady") is True
+        select = Select(browser.find_element(By.ID, "hypothesis"))
+        select.select_by_value("museum_led")
+        time.sleep(1.5)
+        led = _canvas(browser)
+        select.select_by_value("night_candles")
+        time.sleep(1.5)
+        candles = _canvas(browser)
+        assert "night_candles" in browser.find_element(By.ID, "caption").text
+        (tmp_path / "viewer.png").write_bytes(browser.get_screenshot_as_png())
+        for image in (led, candles):
+            assert image.shape[:2] == (SIZE[1], SIZE[0]) and image.mean() > 5, image.mean()
+        assert np.abs(led - candles).mean() > 5          # another light, another picture
+        warm = candles[..., 0].mean() > candles[..., 2].mean()
+        assert warm, candles.reshape(-1, 3).mean(axis=0)  # candlelight is not shown blue
+        assert "day" in browser.find_element(By.TAG_NAME, "header").text
+    finally:
+        browser.quit()
+
+
+def test_without_webgl_the_viewer_says_so(viewer, tmp_path):
+    from selenium.webdriver.common.by import By
+
+    from tests.browser import headless_chromium
+
+    out, _ = viewer
+    browser = headless_chromium(tmp_path / "profile", "400,300",
+                                extra=("--disable-webgl", "--disable-3d-apis"))
+    try:
+        _open(browser, out)
+        assert browser.execute_script("return window.lightsimReady") == "failed"
+        message = browser.find_element(By.ID, "message")
+        assert message.is_displayed() and "needs WebGL 2" in message.text
+        assert not browser.find_element(By.ID, "view").is_displayed()
+    finally:
+        browser.quit()
+
+
+def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
+    """The viewer's radiance (its float target, before tone mapping) against
+    :func:`lightsim.validate.shader.shade` on the path tracer's G-buffer (the same camera, the
+    same materials and lights), under the museum's LED spots: on every pixel of a flat
+    material inside both spots' cones, within 0.2 % (median) and 0.5 % (90th percentile)."""
+    from lightsim.usd.stage import open_stage
+    from lightsim.usd.translate import translate_stage
+    from lightsim.validate.gbuffer import render_gbuffer, scene_point_lights
+    from lightsim.validate.shader import shade
+    from tests.browser import headless_chromium
+
+    out, _ = viewer
+    browser = headless_chromium(tmp_path / "profile", "400,300")
+    try:
+        _open(browser, out)
+        from selenium.webdriver.common.by import By
+        from selenium.webdriver.support.ui import Select
+
+        Select(browser.find_element(By.ID, "hypothesis")).select_by_value("museum_led")
+        time.sleep(1.5)
+        pixels = browser.execute_script("return window.lightsimRadiance()")
+    finally:
+        browser.quit()
+    radiance = np.array(pixels, np.float64).reshape(SIZE[1], SIZE[0], 4)[::-1, :, :3]
+    info = open_stage(CAMERINO, {"lighting": "museum_led"})
+    translation = translate_stage(info, CAMERA)
+    gbuffer = render_gbuffer(info, translation, *SIZE)
+    lights = scene_point_lights(info)
+    expected = shade(gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.roughness,
+                     gbuffer.ior, gbuffer.camera_position, lights)
+    # pixels of flat materials (the albedo constant over their 5 x 5 neighbourhood: a
+    # texture's detail is sampled differently by a mip-mapped GPU and the point-sampled
+    # G-buffer), lit (inside both shaders' light: the numpy shader has no cones)
+    from scipy.ndimage import generic_filter
+
+    albedo = np.nan_to_num(gbuffer.albedo.sum(axis=2), nan=-1.0)
+    flat = generic_filter(albedo, np.ptp, size=5) < 1e-4
+    ours, truth = radiance.sum(axis=2), expected.sum(axis=2)
+    lit = flat & np.isfinite(truth) & (truth > 0.05 * np.nanmax(truth))
+    from lightsim.view.export import export_view
+
+    for spot in export_view(CAMERINO, {"lighting": "museum_led"}, CAMERA).lights:
+        towards = np.nan_to_num(gbuffer.position) - np.asarray(spot["position"])
+        towards /= np.maximum(np.linalg.norm(towards, axis=2, keepdims=True), 1e-9)
+        lit &= np.arccos(np.clip(towards @ np.asarray(spot["axis"]), -1, 1)) \
+            < 0.95 * spot["cone"][0]                    # inside every spot's cone
+    ratio = ours[lit] / truth[lit]
+    assert lit.sum() > 200
+    # measured: median 1.00001, 5th to 95th percentile 0.9998 to 1.0001
+    assert abs(np.median(ratio) - 1) < 0.002
+    assert np.percentile(np.abs(ratio - 1), 90) < 0.005
