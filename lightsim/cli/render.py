@@ -111,7 +111,8 @@ def _view(args) -> int:
     from lightsim.view.viewer import write_viewer
 
     result = write_viewer(args.scene, args.out, camera=args.camera,
-                          variant_set=args.variant_set, size=args.size, force=args.force)
+                          variant_set=args.variant_set, size=args.canvas_size,
+                          force=args.force)
     print(f"{result['out']}/index.html: {', '.join(result['hypotheses'])}")
     for name, why in result["missing"].items():
         print(f"not in the viewer: {name} ({why})", file=sys.stderr)
@@ -182,7 +183,8 @@ def add_commands(commands) -> None:
     view.add_argument("--camera", metavar="PRIM", help="where the visitor starts")
     view.add_argument("--variant-set", default="lighting",
                       help="the variant set whose variants are the hypotheses (lighting)")
-    view.add_argument("--size", type=resolution, default=(1280, 720), metavar="WxH",
+    view.add_argument("--size", dest="canvas_size", type=resolution, default=(1280, 720),
+                      metavar="WxH",
                       help="canvas size (1280x720)")
     view.add_argument("--force", action="store_true", help="overwrite existing outputs")
     view.set_defaults(func=_view)
