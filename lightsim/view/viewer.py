@@ -169,6 +169,17 @@ function start() {
   select.addEventListener("change", () => show(select.value));
   show(select.value);
   const clock = new THREE.Clock();
+  function intensities(t) {            // each light at its flicker's value at t (null: still)
+    const lights = current.hypothesis.lights.slice(0, MAX_LIGHTS);
+    for (const material of current.materials) {
+      lights.forEach((light, i) => {
+        const series = light.flicker;
+        const k = series && t !== null ? series[Math.floor(t * data.flicker_hz) % series.length]
+                                       : 1.0;
+        material.uniforms.lightIntensity.value[i].set(...light.intensity).multiplyScalar(k);
+      });
+    }
+  }
   function frame() {
     requestAnimationFrame(frame);
     if (!current) return;
@@ -182,14 +193,7 @@ function start() {
     if (keys.has("a") || keys.has("arrowleft")) camera.position.addScaledVector(right, -step);
     if (keys.size) camera.position.y = data.eye_height_m;
     camera.rotation.set(pitch, yaw, 0, "YXZ");
-    const lights = current.hypothesis.lights.slice(0, MAX_LIGHTS);
-    for (const material of current.materials) {
-      lights.forEach((light, i) => {
-        const series = light.flicker, k = series ? series[Math.floor(t * data.flicker_hz)
-                                                         % series.length] : 1.0;
-        material.uniforms.lightIntensity.value[i].set(...light.intensity).multiplyScalar(k);
-      });
-    }
+    intensities(t);
     renderer.setRenderTarget(target);
     renderer.render(current.scene, camera);
     renderer.setRenderTarget(null);
@@ -198,9 +202,10 @@ function start() {
     if (window.lightsimFrames > 2) window.lightsimReady = true;
   }
   frame();
-  // The radiance the shader computed (cd/m^2, linear Rec.709, rows from the bottom), for the
-  // validation against the path tracer.
+  // The radiance the shader computes (cd/m^2, linear Rec.709, rows from the bottom) with the
+  // lights at their mean intensity, for the validation against the path tracer.
   window.lightsimRadiance = () => {
+    intensities(null);
     renderer.setRenderTarget(target);
     renderer.render(current.scene, camera);
     const pixels = new Float32Array(data.width * data.height * 4);

@@ -1,0 +1,85 @@
+"""How far the real-time viewer is from the path tracer, per lighting hypothesis.
+
+For each hypothesis ``lightsim view`` can show, the viewer's radiance (its float target, the
+lights at their mean intensity, read back from headless Chromium's SwiftShader WebGL 2) is
+written as a linear Rec.709 EXR and compared by ``lightsim validate`` with the path tracer's
+direct-light (max depth 2) and full (max depth 8) renders of the same camera: mean and 95th
+percentile CIEDE2000 (under one white: the truth's 99th-percentile luminance), mean HDR-FLIP,
+and the median luminance ratio. The numpy reference shader (``--candidate builtin``) is run the
+same way: the viewer's shader is that one on the GPU, without the built-in's 4x4 supersampling,
+and with the spots' cones, which the built-in's point lights do not have.
+
+Run: ``.venv/bin/python benchmarks/viewer_validation.py [--resolution 240x160] [--spp 256]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+CAMERA = "/Camerino/Cameras/Room"
+
+
+def viewer_radiance(folder: Path, hypothesis: str, size) -> np.ndarray:
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    from tests.browser import headless_chromium
+
+    browser = headless_chromium(folder / f"profile-{hypothesis}", "600,500")
+    try:
+        browser.get((folder / "viewer" / "index.html").as_uri())
+        while browser.execute_script("return window.lightsimReady || null") is None:
+            time.sleep(0.2)
+        Select(browser.find_element(By.ID, "hypothesis")).select_by_value(hypothesis)
+        time.sleep(2.0)
+        pixels = browser.execute_script("return window.lightsimRadiance()")
+    finally:
+        browser.quit()
+    return np.array(pixels, np.float64).reshape(size[1], size[0], 4)[::-1, :, :3]
+
+
+def main():
+    from lightsim.cli.arguments import resolution
+    from lightsim.exr import XYZ_TO_REC709, write_render_exr
+    from lightsim.validate.tool import ValidationSettings, validate_scene
+    from lightsim.view.viewer import write_viewer
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--resolution", type=resolution, default=(240, 160))
+    parser.add_argument("--spp", type=int, default=256)
+    args = parser.parse_args()
+    scene = ROOT / "scenes" / "camerino.usda"
+    settings = ValidationSettings(spp=args.spp, resolution=args.resolution)
+    print("hypothesis | candidate | truth | CIEDE2000 mean | p95 | HDR-FLIP | luminance ratio "
+          "(median) | mean luminance candidate / truth")
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        result = write_viewer(scene, folder / "viewer", camera=CAMERA, size=args.resolution)
+        for hypothesis in result["hypotheses"]:
+            variants = {"lighting": hypothesis}
+            rgb = viewer_radiance(folder, hypothesis, args.resolution)
+            exr = folder / f"viewer_{hypothesis}.exr"
+            write_render_exr(exr, rgb @ np.linalg.inv(XYZ_TO_REC709).T, {"viewer": hypothesis},
+                             extra={"R": rgb[..., 0], "G": rgb[..., 1], "B": rgb[..., 2]})
+            for label, candidate in (("viewer (WebGL)", str(exr)), ("numpy builtin", "builtin")):
+                report = validate_scene(scene, candidate, folder / f"v_{hypothesis}_{label[:5]}",
+                                        variants, CAMERA, settings)
+                for truth, r in report["ground_truths"].items():
+                    de = r["delta_e2000"]
+                    means = r["mean_luminance_cd_m2"]
+                    print(f"{hypothesis} | {label} | {truth} | {de['mean']:.2f} | "
+                          f"{de['p95']:.2f} | {r['hdr_flip_mean']:.3f} | "
+                          f"{r['luminance_ratio']['median']:.3f} | "
+                          f"{means['candidate'] / means['truth']:.3f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
