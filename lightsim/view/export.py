@@ -8,7 +8,9 @@ roughness; ior; the encoded tangent-space normal map), textures capped at ``TEXT
 side (a laptop GPU's budget; the viewer mip-maps them). Lights are the SphereLights of the
 variant as point lights of their luminous intensity in linear Rec.709 (cd, as the validation
 tool's built-in shader takes them), each with its abacus entry's flicker over ``FLICKER_S``
-seconds at ``FLICKER_HZ`` (its seeded generator), which the viewer plays in a loop.
+seconds at ``FLICKER_HZ`` (its seeded generator), which the viewer plays in a loop; a flame
+(a SphereLight not ``treatAsPoint``) carries its radius, and the viewer draws its sphere with
+the luminance that gives that intensity, ``L = I / (pi r^2)``.
 """
 
 from __future__ import annotations
@@ -118,6 +120,12 @@ def _point_lights(mi, info) -> list:
         light = {"prim": str(prim.GetPath()), "position": [float(c) for c in position],
                  "intensity": [float(c) for c in xyz_to_rec709(xyz)],
                  "flicker": _flicker(source.Get() if source else None, len(lights))}
+        point = prim.GetAttribute("treatAsPoint")
+        if not (point and point.Get()):     # a flame: drawn as its sphere, L = I / (pi r^2)
+            scales = np.linalg.norm(world_matrix(cache, prim, info)[:3, :3], axis=1)
+            radius = float(UsdLux.SphereLight(prim).GetRadiusAttr().Get() or 0.5) \
+                * float(scales.max())
+            light["radius"] = radius
         cone = prim.GetAttribute("inputs:shaping:cone:angle")
         angle = float(cone.Get()) if cone and cone.HasAuthoredValue() else 180.0
         if angle < 90.0:        # a spot, as the translator makes it (lightsim.usd.lights)

@@ -66,6 +66,12 @@ void main() {
   rgb /= max(max(rgb.r, max(rgb.g, rgb.b)), 1.0);
   fragColor = vec4(encode(rgb.r), encode(rgb.g), encode(rgb.b), 1.0);
 }`;
+const FLAME_VERTEX = `
+void main() { gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0); }`;
+const FLAME_FRAGMENT = `
+uniform vec3 radiance;
+out vec4 fragColor;
+void main() { fragColor = vec4(radiance, 1.0); }`;
 const DISPLAY_VERTEX = `
 out vec2 vUv;
 void main() { vUv = uv; gl_Position = vec4(position.xy, 0.0, 1.0); }`;
@@ -125,7 +131,18 @@ function start() {
         object.material = material;
         materials.push(material);
       });
-      const built = {scene: gltf.scene, materials, hypothesis};
+      const flames = [];
+      hypothesis.lights.forEach((light, i) => {
+        if (!light.radius) return;
+        const flame = new THREE.Mesh(new THREE.SphereGeometry(light.radius, 16, 8),
+          new THREE.ShaderMaterial({glslVersion: THREE.GLSL3, vertexShader: FLAME_VERTEX,
+                                    fragmentShader: FLAME_FRAGMENT,
+                                    uniforms: {radiance: {value: new THREE.Vector3()}}}));
+        flame.position.set(...light.position);
+        gltf.scene.add(flame);
+        flames.push([i, flame.material]);
+      });
+      const built = {scene: gltf.scene, materials, hypothesis, flames};
       let pending = false;
       manager.onStart = () => { pending = true; };
       manager.onLoad = () => done(built);
@@ -178,6 +195,13 @@ function start() {
                                        : 1.0;
         material.uniforms.lightIntensity.value[i].set(...light.intensity).multiplyScalar(k);
       });
+    }
+    for (const [i, material] of current.flames) {   // the flame's own luminance, flickering
+      const light = lights[i] || current.hypothesis.lights[i], series = light.flicker;
+      const k = series && t !== null ? series[Math.floor(t * data.flicker_hz) % series.length]
+                                     : 1.0;
+      material.uniforms.radiance.value.set(...light.intensity)
+        .multiplyScalar(k / (Math.PI * light.radius * light.radius));
     }
   }
   function frame() {
