@@ -145,3 +145,35 @@ def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
     # measured: median 1.00001, 5th to 95th percentile 0.9998 to 1.0001
     assert abs(np.median(ratio) - 1) < 0.002
     assert np.percentile(np.abs(ratio - 1), 90) < 0.005
+
+
+def test_a_scene_whose_texture_is_missing_is_refused_before_writing(tmp_path):
+    """A candle over a plane whose albedo texture does not exist: exit 2 naming the shader
+    prim and the file, no output folder."""
+    import subprocess
+    import sys
+
+    from pxr import Sdf, UsdLux, UsdShade
+
+    from tests.usd_builders import camera, new_stage, plane, preview_material
+
+    stage = new_stage(tmp_path / "missing.usda")
+    material, shader = preview_material(stage, "/World/Looks/Paint")
+    texture = UsdShade.Shader.Define(stage, "/World/Looks/Paint/Albedo")
+    texture.CreateIdAttr("UsdUVTexture")
+    texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath("nowhere.png"))
+    texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+    shader.GetInput("diffuseColor").ConnectToSource(texture.ConnectableAPI(), "rgb")
+    plane(stage, "/World/Floor", 1.0, material=material, st=True)
+    camera(stage, "/World/Camera", (0.0, 1.5, 0.0), (-90.0, 0.0, 0.0))
+    light = UsdLux.SphereLight.Define(stage, "/World/Candle")
+    light.CreateRadiusAttr(0.01)
+    light.GetPrim().CreateAttribute("abacus:source", Sdf.ValueTypeNames.String).Set(
+        "candle/beeswax")
+    stage.Save()
+    result = subprocess.run([sys.executable, "-m", "lightsim.cli", "view",
+                             str(tmp_path / "missing.usda"), "--out", str(tmp_path / "out")],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2, result.stderr
+    assert "nowhere.png" in result.stderr and "/World/Looks/Paint/Albedo" in result.stderr
+    assert not (tmp_path / "out").exists()
