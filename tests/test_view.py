@@ -96,8 +96,8 @@ def test_without_webgl_the_viewer_says_so(viewer, tmp_path):
 
 def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
     """The viewer's radiance (its float target, before tone mapping) against
-    :func:`lightsim.validate.shader.shade` on the path tracer's G-buffer (the same camera, the
-    same materials and lights), under the museum's LED spots: on every pixel of a flat
+    :func:`lightsim.validate.shader.shade` (its coat model, the viewer's) on the path tracer's
+    G-buffer (the same camera, the same materials and lights), under the museum's LED spots: on every pixel of a flat
     material inside both spots' cones, within 0.2 % (median) and 0.5 % (90th percentile)."""
     from lightsim.usd.stage import open_stage
     from lightsim.usd.translate import translate_stage
@@ -123,7 +123,7 @@ def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
     gbuffer = render_gbuffer(info, translation, *SIZE)
     lights = scene_point_lights(info)
     expected = shade(gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.roughness,
-                     gbuffer.ior, gbuffer.camera_position, lights)
+                     gbuffer.ior, gbuffer.camera_position, lights, diffuse_model="coat")
     # pixels of flat materials (the albedo constant over their 5 x 5 neighbourhood: a
     # texture's detail is sampled differently by a mip-mapped GPU and the point-sampled
     # G-buffer), lit (inside both shaders' light: the numpy shader has no cones)

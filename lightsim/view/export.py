@@ -4,7 +4,8 @@ shader's parameters, its lights as point lights with the abacus's intensity and 
 Every gprim the renderer draws becomes one glTF mesh (world-space triangles with normals and
 uvs, trimesh's GLB writer), named by its index in ``materials``: the material of that mesh as
 :func:`lightsim.validate.shader.shade` reads it (linear albedo, a texture or a value; perceptual
-roughness; ior; the encoded tangent-space normal map), textures capped at ``TEXTURE_MAX`` pixels a
+roughness; ior, with the varnish's coat term wherever it is not 1, as the ``coat`` model; the
+encoded tangent-space normal map), textures capped at ``TEXTURE_MAX`` pixels a
 side (a laptop GPU's budget; the viewer mip-maps them). Lights are the SphereLights of the
 variant as point lights of their luminous intensity in linear Rec.709 (cd, as the validation
 tool's built-in shader takes them), each with its abacus entry's flicker over ``FLICKER_S``
@@ -72,6 +73,10 @@ def _material(materials, stage, prim_path: str) -> dict:
 
     albedo, roughness, ior, normal_map = _surface(materials, stage, prim_path)
     entry = {"prim": prim_path, "roughness": float(roughness), "ior": float(ior)}
+    if abs(float(ior) - 1.0) > 1e-3:    # a varnish: its coat term, as Mitsuba's roughplastic
+        from lightsim.validate.shader_export import coat_table
+
+        entry.update(coat=True, **coat_table(roughness, ior))
     if albedo.ndim == 3:
         entry["albedoMap"] = _png_data_uri(_srgb(albedo[..., :3]))
     else:

@@ -125,7 +125,8 @@ function start() {
           albedoMap: entry.albedoMap ? texture(entry.albedoMap, true, manager)
                                      : flat(entry.albedo),
           normalMap: entry.normalMap ? texture(entry.normalMap, false, manager) : null,
-          roughness: entry.roughness, ior: entry.ior,
+          roughness: entry.roughness, ior: entry.ior, coat: entry.coat,
+          coatReflectance: entry.coatReflectance, coatInternal: entry.coatInternal,
           lights: hypothesis.lights.slice(0, MAX_LIGHTS)});
         material.side = THREE.DoubleSide;
         object.material = material;
