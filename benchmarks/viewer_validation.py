@@ -6,8 +6,10 @@ written as a linear Rec.709 EXR and compared by ``lightsim validate`` with the p
 direct-light (max depth 2) and full (max depth 8) renders of the same camera: mean and 95th
 percentile CIEDE2000 (under one white: the truth's 99th-percentile luminance), mean HDR-FLIP,
 and the median luminance ratio. The numpy reference shader (``--candidate builtin``) is run the
-same way: the viewer's shader is that one on the GPU, without the built-in's 4x4 supersampling,
-and with the spots' cones, which the built-in's point lights do not have.
+same way: the viewer's shader is that one on the GPU, with the varnish's coat term on every
+material whose ior is not 1 (the built-in runs equation (1) as published), without the
+built-in's 4x4 supersampling, and with the spots' cones, which the built-in's point lights do not
+have.
 
 Run: ``.venv/bin/python benchmarks/viewer_validation.py [--resolution 240x160] [--spp 256]``.
 """

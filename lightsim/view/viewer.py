@@ -257,8 +257,8 @@ header {{ padding: 0.5em 1em; }} canvas {{ display: block; }}
 </style></head><body>
 <header><b>{title}</b> — <label>hypothesis <select id="hypothesis">{options}</select></label>
 <span id="caption"></span><br><small>W A S D or the arrows walk at eye height; drag to look.
-The shader is lightsim's reference equation (Lambert + GGX, Fresnel for the paint's ior), point
-lights of the abacus's intensity, flickering; tone mapped by the photopic model of
+The shader is lightsim's reference equation (Lambert + GGX, Fresnel for the paint's ior, the
+varnish's coat), point lights of the abacus's intensity, flickering; tone mapped by the photopic model of
 <code>lightsim tonemap</code>. {missing}</small></header>
 <div id="message"></div>
 <canvas id="view" width="{width}" height="{height}"></canvas>
