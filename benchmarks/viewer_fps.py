@@ -1,7 +1,9 @@
 """Frames a second of the real-time viewer on this machine's CPU renderer (headless Chromium,
-SwiftShader WebGL 2) at 1280x720, per lighting hypothesis of the camerino's room view.
+SwiftShader WebGL 2) at 1280x720, per lighting hypothesis of the camerino's room view, with
+the light bake's meshes (the frame time does not depend on the bake's rays, so they are few).
 
-Run: ``.venv/bin/python benchmarks/viewer_fps.py [--size 1280x720] [--seconds 5]``.
+Run: ``.venv/bin/python benchmarks/viewer_fps.py [--size 1280x720] [--seconds 5]
+[--bake-spp 16]``.
 """
 
 from __future__ import annotations
@@ -27,12 +29,14 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=resolution, default=(1280, 720))
     parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--bake-spp", type=int, default=16)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         t0 = time.perf_counter()
         result = write_viewer(ROOT / "scenes" / "camerino.usda", folder / "viewer",
-                              camera="/Camerino/Cameras/Room", size=args.size)
+                              camera="/Camerino/Cameras/Room", size=args.size,
+                              bake={"spp": args.bake_spp} if args.bake_spp else None)
         print(f"lightsim view: {time.perf_counter() - t0:.1f} s")
         width, height = args.size
         browser = headless_chromium(folder / "profile", f"{width + 40},{height + 160}")

@@ -5,13 +5,16 @@ lights at their mean intensity, read back from headless Chromium's SwiftShader W
 written as a linear Rec.709 EXR and compared by ``lightsim validate`` with the path tracer's
 direct-light (max depth 2) and full (max depth 8) renders of the same camera: mean and 95th
 percentile CIEDE2000 (under one white: the truth's 99th-percentile luminance), mean HDR-FLIP,
-and the median luminance ratio. The numpy reference shader (``--candidate builtin``) is run the
-same way: the viewer's shader is that one on the GPU, with the varnish's coat term on every
+and the median luminance ratio. Two readings of the same viewer: its point lights alone
+(``lightsimRadiance({baked: false})``) and with the light bake (bounced light, sky, sun). The
+numpy reference shader (``--candidate builtin``) is run the same way on the hypotheses without
+daylight: the viewer's shader is that one on the GPU, with the varnish's coat term on every
 material whose ior is not 1 (the built-in runs equation (1) as published), without the
 built-in's 4x4 supersampling, and with the spots' cones, which the built-in's point lights do not
 have.
 
-Run: ``.venv/bin/python benchmarks/viewer_validation.py [--resolution 240x160] [--spp 256]``.
+Run: ``.venv/bin/python benchmarks/viewer_validation.py [--resolution 240x160] [--spp 256]
+[--bake-spp 128] [--hypothesis NAME ...]``.
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ sys.path.insert(0, str(ROOT))
 CAMERA = "/Camerino/Cameras/Room"
 
 
-def viewer_radiance(folder: Path, hypothesis: str, size) -> np.ndarray:
+def viewer_radiance(folder: Path, hypothesis: str, size, baked: bool) -> np.ndarray:
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import Select
 
@@ -42,7 +45,8 @@ def viewer_radiance(folder: Path, hypothesis: str, size) -> np.ndarray:
             time.sleep(0.2)
         Select(browser.find_element(By.ID, "hypothesis")).select_by_value(hypothesis)
         time.sleep(2.0)
-        pixels = browser.execute_script("return window.lightsimRadiance()")
+        pixels = browser.execute_script(
+            f"return window.lightsimRadiance({{baked: {str(baked).lower()}}})")
     finally:
         browser.quit()
     return np.array(pixels, np.float64).reshape(size[1], size[0], 4)[::-1, :, :3]
@@ -52,11 +56,14 @@ def main():
     from lightsim.cli.arguments import resolution
     from lightsim.exr import XYZ_TO_REC709, write_render_exr
     from lightsim.validate.tool import ValidationSettings, validate_scene
+    from lightsim.view.bake import BAKE_SPP
     from lightsim.view.viewer import write_viewer
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--resolution", type=resolution, default=(240, 160))
     parser.add_argument("--spp", type=int, default=256)
+    parser.add_argument("--bake-spp", type=int, default=BAKE_SPP)
+    parser.add_argument("--hypothesis", action="append")
     args = parser.parse_args()
     scene = ROOT / "scenes" / "camerino.usda"
     settings = ValidationSettings(spp=args.spp, resolution=args.resolution)
@@ -64,15 +71,27 @@ def main():
           "(median) | mean luminance candidate / truth")
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        result = write_viewer(scene, folder / "viewer", camera=CAMERA, size=args.resolution)
+        t0 = time.perf_counter()
+        result = write_viewer(scene, folder / "viewer", camera=CAMERA, size=args.resolution,
+                              bake={"spp": args.bake_spp}, hypotheses=args.hypothesis)
+        print(f"viewer written in {time.perf_counter() - t0:.0f} s "
+              f"({len(result['hypotheses'])} hypotheses, bake {args.bake_spp} rays a vertex)")
         for hypothesis in result["hypotheses"]:
             variants = {"lighting": hypothesis}
-            rgb = viewer_radiance(folder, hypothesis, args.resolution)
-            exr = folder / f"viewer_{hypothesis}.exr"
-            write_render_exr(exr, rgb @ np.linalg.inv(XYZ_TO_REC709).T, {"viewer": hypothesis},
-                             extra={"R": rgb[..., 0], "G": rgb[..., 1], "B": rgb[..., 2]})
-            for label, candidate in (("viewer (WebGL)", str(exr)), ("numpy builtin", "builtin")):
-                report = validate_scene(scene, candidate, folder / f"v_{hypothesis}_{label[:5]}",
+            candidates = []
+            for baked in (True,) if hypothesis.startswith("day") else (False, True):
+                rgb = viewer_radiance(folder, hypothesis, args.resolution, baked)
+                exr = folder / f"viewer_{hypothesis}_{baked}.exr"
+                write_render_exr(exr, rgb @ np.linalg.inv(XYZ_TO_REC709).T,
+                                 {"viewer": hypothesis},
+                                 extra={"R": rgb[..., 0], "G": rgb[..., 1], "B": rgb[..., 2]})
+                candidates.append(("viewer + bake" if baked else "viewer, point lights",
+                                   str(exr)))
+            if not hypothesis.startswith("day"):
+                candidates.append(("numpy builtin", "builtin"))
+            for label, candidate in candidates:
+                report = validate_scene(scene, candidate,
+                                        folder / f"v_{hypothesis}_{label.replace(' ', '_')}",
                                         variants, CAMERA, settings)
                 for truth, r in report["ground_truths"].items():
                     de = r["delta_e2000"]

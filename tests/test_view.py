@@ -1,6 +1,8 @@
 """``lightsim view``: the camerino's viewer opened from the file system in headless Chromium
 (SwiftShader WebGL 2), its hypotheses switched, its direct light against the numpy reference
-shader on the path tracer's G-buffer, and the message a browser without WebGL shows."""
+shader on the path tracer's G-buffer, its rod signal against the path tracer's scotopic
+channel, its display pass against ``lightsim tonemap``'s models, its baked light against the
+path tracer's full render, and the message a browser without WebGL shows."""
 
 from __future__ import annotations
 
@@ -15,6 +17,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CAMERINO = ROOT / "scenes" / "camerino.usda"
 CAMERA = "/Camerino/Cameras/Visitor"
 SIZE = (320, 180)
+HYPOTHESES = ["museum_led", "night_candles", "day"]
+BAKE = {"spp": 32, "edge_m": 0.3}      # coarser than lightsim view's default, for time
 
 
 @pytest.fixture(scope="module")
@@ -22,8 +26,36 @@ def viewer(tmp_path_factory):
     from lightsim.view.viewer import write_viewer
 
     out = tmp_path_factory.mktemp("viewer")
-    result = write_viewer(CAMERINO, out, camera=CAMERA, size=SIZE)
+    result = write_viewer(CAMERINO, out, camera=CAMERA, size=SIZE, bake=BAKE,
+                          hypotheses=HYPOTHESES)
     return out, result
+
+
+def _show(browser, hypothesis):
+    """Select a hypothesis and stop the flicker (the lights at their mean)."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select
+
+    Select(browser.find_element(By.ID, "hypothesis")).select_by_value(hypothesis)
+    box = browser.find_element(By.ID, "flicker")
+    if box.is_selected():
+        box.click()
+    time.sleep(1.5)
+
+
+def _radiance(browser, baked=True) -> np.ndarray:
+    """(H, W, 4) the float target: linear Rec.709 cd/m^2 and scotopic cd/m^2, rows from the
+    top."""
+    pixels = browser.execute_script(
+        f"return window.lightsimRadiance({{baked: {str(baked).lower()}}})")
+    return np.array(pixels, np.float64).reshape(SIZE[1], SIZE[0], 4)[::-1]
+
+
+def _hypothesis_data(out, name) -> dict:
+    import json
+
+    text = (out / "scenes.js").read_text()
+    return json.loads(text[text.index("=") + 1:].strip().rstrip(";"))["hypotheses"][name]
 
 
 def _open(browser, out):
@@ -51,8 +83,7 @@ def test_the_viewer_opens_from_the_file_system_and_switches_hypotheses(viewer, t
     from tests.browser import headless_chromium
 
     out, result = viewer
-    assert {"night_candles", "night_torches", "museum_led"} <= set(result["hypotheses"])
-    assert "day" in result["missing"]                    # sun and sky: not in the viewer yet
+    assert sorted(result["hypotheses"]) == sorted(HYPOTHESES) and not result["missing"]
     browser = headless_chromium(tmp_path / "profile", "400,300")
     try:
         _open(browser, out)
@@ -71,7 +102,12 @@ def test_the_viewer_opens_from_the_file_system_and_switches_hypotheses(viewer, t
         assert np.abs(led - candles).mean() > 5          # another light, another picture
         warm = candles[..., 0].mean() > candles[..., 2].mean()
         assert warm, candles.reshape(-1, 3).mean(axis=0)  # candlelight is not shown blue
-        assert "day" in browser.find_element(By.TAG_NAME, "header").text
+        assert "mesopic vision" in browser.find_element(By.ID, "caption").text
+        select.select_by_value("day")
+        time.sleep(1.5)
+        day = _canvas(browser)
+        assert "photopic vision" in browser.find_element(By.ID, "caption").text
+        assert day.mean() > 60, day.mean()               # the sky and the sun, baked
     finally:
         browser.quit()
 
@@ -109,15 +145,10 @@ def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
     browser = headless_chromium(tmp_path / "profile", "400,300")
     try:
         _open(browser, out)
-        from selenium.webdriver.common.by import By
-        from selenium.webdriver.support.ui import Select
-
-        Select(browser.find_element(By.ID, "hypothesis")).select_by_value("museum_led")
-        time.sleep(1.5)
-        pixels = browser.execute_script("return window.lightsimRadiance()")
+        _show(browser, "museum_led")
+        radiance = _radiance(browser, baked=False)[..., :3]
     finally:
         browser.quit()
-    radiance = np.array(pixels, np.float64).reshape(SIZE[1], SIZE[0], 4)[::-1, :, :3]
     info = open_stage(CAMERINO, {"lighting": "museum_led"})
     translation = translate_stage(info, CAMERA)
     gbuffer = render_gbuffer(info, translation, *SIZE)
@@ -145,6 +176,70 @@ def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
     # measured: median 1.00001, 5th to 95th percentile 0.9998 to 1.0001
     assert abs(np.median(ratio) - 1) < 0.002
     assert np.percentile(np.abs(ratio - 1), 90) < 0.005
+
+
+@pytest.mark.parametrize("hypothesis", ["night_candles", "day"])
+def test_the_display_pass_is_lightsim_tonemaps_model(viewer, tmp_path, hypothesis):
+    """The canvas against :func:`lightsim.perception.models.perceive` and
+    :func:`lightsim.perception.display.encode_display` run in numpy on the viewer's own float
+    target (colour and scotopic luminance), at the viewer's adaptation: the mesopic model by
+    candlelight (the rods' signal from the alpha channel), the photopic one by day; within one
+    8-bit level on average, three on 99 % of the pixels."""
+    from lightsim.exr import XYZ_TO_REC709
+    from lightsim.perception.display import encode_display
+    from lightsim.perception.models import Adaptation, perceive
+    from tests.browser import headless_chromium
+
+    out, _ = viewer
+    display = _hypothesis_data(out, hypothesis)["display"]
+    browser = headless_chromium(tmp_path / "profile", "400,300")
+    try:
+        _open(browser, out)
+        _show(browser, hypothesis)
+        radiance = _radiance(browser)
+        canvas = _canvas(browser)
+    finally:
+        browser.quit()
+    assert display["model"] == {"night_candles": "mesopic", "day": "photopic"}[hypothesis]
+    adaptation = Adaptation(display["adaptation_cd_m2"], display["scotopic_adaptation_cd_m2"],
+                            tuple(display["white_xy"]), "given")
+    xyz = radiance[..., :3] @ np.linalg.inv(XYZ_TO_REC709).T
+    shown, parameters = perceive(xyz, radiance[..., 3], display["model"], adaptation)
+    expected = encode_display(shown).astype(float)
+    difference = np.abs(canvas - expected)
+    assert difference.mean() < 1.0 and np.percentile(difference, 99) <= 3, (
+        difference.mean(), np.percentile(difference, 99))
+    if hypothesis == "night_candles":
+        assert parameters["m"] == pytest.approx(display["m"], rel=1e-6)
+        no_rods, _ = perceive(xyz, 0 * radiance[..., 3], "mesopic", adaptation)
+        assert np.abs(encode_display(no_rods) - expected).mean() > 1.0   # the rods show
+
+
+@pytest.mark.parametrize("hypothesis", ["museum_led", "night_candles"])
+def test_the_viewers_rod_signal_is_the_path_tracers(viewer, tmp_path, hypothesis):
+    """Scotopic over photopic luminance of the viewer's direct light (its alpha channel: each
+    light's scotopic intensity, each material's scotopic albedo under it) against the spectral
+    path tracer's ``scotopic.Y`` over ``Y`` with direct light alone, summed over the pixels
+    both light: within 2 %."""
+    from lightsim.render import RenderSettings, render_channels
+    from tests.browser import headless_chromium
+
+    out, _ = viewer
+    browser = headless_chromium(tmp_path / "profile", "400,300")
+    try:
+        _open(browser, out)
+        _show(browser, hypothesis)
+        radiance = _radiance(browser, baked=False)
+    finally:
+        browser.quit()
+    channels, _ = render_channels(CAMERINO, {"lighting": hypothesis}, CAMERA, RenderSettings(
+        spp=64, pass_spp=64, resolution=SIZE, max_depth=2))
+    ours_y = radiance[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
+    truth_y, truth_s = channels[..., 1].astype(float), channels[..., 3].astype(float)
+    lit = (ours_y > 0.02 * np.percentile(ours_y, 99)) & (truth_y > 0) & np.isfinite(truth_s)
+    ours = radiance[..., 3][lit].sum() / ours_y[lit].sum()
+    truth = truth_s[lit].sum() / truth_y[lit].sum()
+    assert ours == pytest.approx(truth, rel=0.02), (ours, truth)
 
 
 def test_a_scene_whose_texture_is_missing_is_refused_before_writing(tmp_path):

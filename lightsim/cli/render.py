@@ -110,9 +110,10 @@ def _flicker(args) -> int:
 def _view(args) -> int:
     from lightsim.view.viewer import write_viewer
 
+    bake = None if args.bake_spp == 0 else {"spp": args.bake_spp, "progress": True}
     result = write_viewer(args.scene, args.out, camera=args.camera,
                           variant_set=args.variant_set, size=args.canvas_size,
-                          force=args.force)
+                          force=args.force, bake=bake, hypotheses=args.hypothesis)
     print(f"{result['out']}/index.html: {', '.join(result['hypotheses'])}")
     for name, why in result["missing"].items():
         print(f"not in the viewer: {name} ({why})", file=sys.stderr)
@@ -123,6 +124,7 @@ def add_commands(commands) -> None:
     from lightsim.render import QUALITY_PRESETS
     from lightsim.validate.shader import DIFFUSE_MODELS
     from lightsim.validate.shader_export import LANGUAGES
+    from lightsim.view.bake import BAKE_SPP
 
     render = commands.add_parser("render", help="render a USD scene to EXR + PNG + JSON")
     render.add_argument("scene", help=".usd, .usda, .usdc or .usdz file")
@@ -186,6 +188,11 @@ def add_commands(commands) -> None:
     view.add_argument("--size", dest="canvas_size", type=resolution, default=(1280, 720),
                       metavar="WxH",
                       help="canvas size (1280x720)")
+    view.add_argument("--hypothesis", action="append", metavar="NAME",
+                      help="a variant to write, repeatable (default: every one)")
+    view.add_argument("--bake-spp", type=count(0), default=BAKE_SPP, metavar="N",
+                      help=f"rays per vertex of the light bake (bounced light, sky, sun; "
+                           f"{BAKE_SPP}); 0: point lights alone, no daylight")
     view.add_argument("--force", action="store_true", help="overwrite existing outputs")
     view.set_defaults(func=_view)
 

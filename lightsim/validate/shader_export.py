@@ -177,14 +177,20 @@ void LightsimShade_half(half3 WorldPosition, half3 WorldNormal, half3 CameraPosi
 """
 
 _THREE_VERTEX = """\
+in vec4 _irradiance;             // baked irradiance of the front (lux: linear Rec.709, scotopic)
+in vec4 _irradianceback;         // and of the back (lightsim view's light bake)
 out vec3 vWorldPosition;
 out vec3 vWorldNormal;
 out vec2 vUv;
+out vec4 vIrradiance;
+out vec4 vIrradianceBack;
 void main() {
     vec4 world = modelMatrix * vec4(position, 1.0);
     vWorldPosition = world.xyz;
     vWorldNormal = normalize(mat3(modelMatrix) * normal);
     vUv = uv;
+    vIrradiance = _irradiance;
+    vIrradianceBack = _irradianceback;
     gl_Position = projectionMatrix * viewMatrix * world;
 }
 """
@@ -201,14 +207,22 @@ uniform float ior;               // 1.55 panel, 1.45 canvas
 uniform bool coat;               // the varnish's diffuse weighting k_d
 uniform float coatReflectance[COAT_SIZE];  // R(mu) of the interface, mu = 1e-4 ... 1
 uniform float coatInternal;      // F_dr, its cosine-weighted internal reflectance
+uniform float coatExternal;      // its cosine-weighted external reflectance (diffuse light in)
+uniform bool bakedLight;         // add the vertices' baked irradiance (diffuse only)
+uniform vec3 bakedRodWeights;    // scotopic albedo = dot(w, albedo) under the baked light
+uniform bool scotopicAlpha;      // alpha = scotopic luminance (else 1)
 uniform int lightCount;
 uniform vec3 lightPosition[MAX_LIGHTS];   // metres
 uniform vec3 lightIntensity[MAX_LIGHTS];  // cd, linear Rec.709
 uniform vec3 lightAxis[MAX_LIGHTS];       // a spot's beam direction (unit, world)
 uniform vec2 lightCone[MAX_LIGHTS];       // (cutoff, beam width) half-angles, rad; pi: none
+uniform float lightScotopic[MAX_LIGHTS];  // scotopic cd
+uniform vec3 lightRodWeights[MAX_LIGHTS]; // scotopic albedo = dot(w, albedo) under light i
 in vec3 vWorldPosition;
 in vec3 vWorldNormal;
 in vec2 vUv;
+in vec4 vIrradiance;
+in vec4 vIrradianceBack;
 out vec4 fragColor;
 
 float spotFalloff(int i, vec3 l) {
@@ -243,26 +257,39 @@ vec3 perturbed(vec3 n) {
 void main() {
     vec3 v = normalize(cameraPosition - vWorldPosition);
     vec3 n = normalize(vWorldNormal);
-    if (dot(n, v) < 0.0) n = -n;     // two-sided, as lightsim's BSDFs: the seen side is lit
+    bool back = dot(n, v) < 0.0;
+    if (back) n = -n;                // two-sided, as lightsim's BSDFs: the seen side is lit
     if (useNormalMap) n = perturbed(n);
     vec3 albedo = texture(albedoMap, vUv).rgb;
     float r = roughness * texture(roughnessMap, vUv).g;
+    float cosV = dot(n, v);
+    bool coated = coat && ior != 1.0;
+    float viewOut = coated ? (1.0 - coatR(cosV)) / (ior * ior * (1.0 - coatInternal)) : 1.0;
     vec3 radiance = vec3(0.0);
+    float scotopic = 0.0;
     for (int i = 0; i < MAX_LIGHTS; ++i) {
         if (i >= lightCount) break;
         vec3 toLight = lightPosition[i] - vWorldPosition;
         float d2 = dot(toLight, toLight);
         vec3 l = toLight / sqrt(d2);
-        float cosL = dot(n, l), cosV = dot(n, v);
+        float cosL = dot(n, l);
         if (cosL <= 0.0 || cosV <= 0.0) continue;
-        float kd = 1.0;
-        if (coat && ior != 1.0)
-            kd = (1.0 - coatR(cosL)) * (1.0 - coatR(cosV)) / (ior * ior * (1.0 - coatInternal));
-        vec3 diffuse = albedo / PI * (kd - 1.0);   // lightsimBRDF holds albedo / PI once
-        radiance += (lightsimBRDF(n, v, l, albedo, r, ior) + diffuse) * cosL / d2
-                  * lightIntensity[i] * spotFalloff(i, l);
+        float kd = coated ? (1.0 - coatR(cosL)) * viewOut : 1.0;
+        vec3 f = lightsimBRDF(n, v, l, albedo, r, ior);   // albedo / PI + specular
+        float specular = f.g - albedo.g / PI;
+        float arriving = cosL / d2 * spotFalloff(i, l);
+        radiance += (albedo / PI * kd + vec3(specular)) * arriving * lightIntensity[i];
+        scotopic += (dot(lightRodWeights[i], albedo) / PI * kd + specular) * arriving
+                  * lightScotopic[i];
     }
-    fragColor = vec4(radiance, 1.0);  // cd/m^2: tone-map before display
+    if (bakedLight && cosV > 0.0) {  // the bounced light, the sky and the sun: diffuse
+        vec4 e = back ? vIrradianceBack : vIrradiance;
+        float kd = coated ? (1.0 - coatExternal) * viewOut : 1.0;
+        radiance += albedo / PI * kd * e.rgb;
+        scotopic += dot(bakedRodWeights, albedo) / PI * kd * e.a;
+    }
+    // cd/m^2 (and scotopic cd/m^2): tone-map before display
+    fragColor = vec4(radiance, scotopicAlpha ? scotopic : 1.0);
 }
 """
 
@@ -281,9 +308,12 @@ function white(THREE) {{
 }}
 
 // options: albedoMap (linear), normalMap, roughnessMap (G), roughness (1), ior (1.55),
-// coat (false) with coatReflectance (32 values) and coatInternal, lights: [{{position: [x, y,
-// z] m, intensity: [r, g, b] cd, and for a spot axis: [x, y, z] and cone: [cutoff, beam]
-// half-angles in radians}}] (at most MAX_LIGHTS).
+// coat (false) with coatReflectance (32 values), coatInternal and coatExternal, lights:
+// [{{position: [x, y, z] m, intensity: [r, g, b] cd, scotopic: scotopic cd, rodWeights: [r, g,
+// b], and for a spot axis: [x, y, z] and cone: [cutoff, beam] half-angles in radians}}] (at
+// most MAX_LIGHTS); bakedLight (false: the geometry's _irradiance and _irradianceback vertex
+// attributes, lux, added as diffuse light) with bakedRodWeights; scotopicAlpha (false: the
+// scotopic luminance in alpha, for a mesopic display pass).
 export function lightsimUniforms(THREE, options) {{
   const lights = options.lights || [];
   if (lights.length > MAX_LIGHTS) throw new Error(`at most ${{MAX_LIGHTS}} lights`);
@@ -299,6 +329,10 @@ export function lightsimUniforms(THREE, options) {{
     coat: {{value: Boolean(options.coat)}},
     coatReflectance: {{value: options.coatReflectance || Array(32).fill(0)}},
     coatInternal: {{value: options.coatInternal ?? 0.0}},
+    coatExternal: {{value: options.coatExternal ?? 0.0}},
+    bakedLight: {{value: Boolean(options.bakedLight)}},
+    bakedRodWeights: {{value: new THREE.Vector3(...(options.bakedRodWeights || [0, 0, 0]))}},
+    scotopicAlpha: {{value: Boolean(options.scotopicAlpha)}},
     lightCount: {{value: lights.length}},
     lightPosition: {{value: pad(lights.map((l) => l.position))}},
     lightIntensity: {{value: pad(lights.map((l) => l.intensity))}},
@@ -306,6 +340,9 @@ export function lightsimUniforms(THREE, options) {{
     lightCone: {{value: lights.map((l) => new THREE.Vector2(...(l.cone || [Math.PI, Math.PI])))
       .concat(Array(MAX_LIGHTS - lights.length).fill(0).map(() => new THREE.Vector2(Math.PI,
                                                                                    Math.PI)))}},
+    lightScotopic: {{value: lights.map((l) => l.scotopic || 0)
+      .concat(Array(MAX_LIGHTS - lights.length).fill(0))}},
+    lightRodWeights: {{value: pad(lights.map((l) => l.rodWeights || [0, 0, 0]))}},
   }};
 }}
 
@@ -317,8 +354,9 @@ export function lightsimMaterial(THREE, options = {{}}) {{
 
 
 def coat_table(roughness: float, ior: float) -> dict:
-    """The three.js material's ``coatReflectance`` (R(mu) on 32 mu from 1e-4 to 1) and
-    ``coatInternal`` (F_dr) for a uniform perceptual ``roughness`` and ``ior``: the tables of
+    """The three.js material's ``coatReflectance`` (R(mu) on 32 mu from 1e-4 to 1),
+    ``coatInternal`` (F_dr) and ``coatExternal`` (2 integral R(mu) mu dmu, the part of diffuse
+    light the interface reflects) for a uniform perceptual ``roughness`` and ``ior``: the tables of
     the numpy shader's ``coat`` model."""
     import numpy as np
 
@@ -326,8 +364,12 @@ def coat_table(roughness: float, ior: float) -> dict:
 
     alpha = max(float(roughness) ** 2, 1e-4)
     mu = np.linspace(1e-4, 1.0, 32)
-    return {"coatReflectance": [float(v) for v in rough_reflectance(mu, alpha, ior)],
-            "coatInternal": internal_diffuse_reflectance(alpha, ior)}
+    reflectance = rough_reflectance(mu, alpha, ior)
+    fine = np.linspace(1e-4, 1.0, 2048)
+    return {"coatReflectance": [float(v) for v in reflectance],
+            "coatInternal": internal_diffuse_reflectance(alpha, ior),
+            "coatExternal": float(2.0 * np.trapezoid(np.interp(fine, mu, reflectance) * fine,
+                                                     fine))}
 
 
 def _three_module() -> str:

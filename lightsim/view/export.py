@@ -1,5 +1,6 @@
 """A USD scene for the real-time viewer: its geometry as glTF, its materials as the reference
-shader's parameters, its lights as point lights with the abacus's intensity and flicker.
+shader's parameters, its lights as point lights with the abacus's intensity and flicker, and the
+rest of its light baked at the vertices.
 
 Every gprim the renderer draws becomes one glTF mesh (world-space triangles with normals and
 uvs, trimesh's GLB writer), named by its index in ``materials``: the material of that mesh as
@@ -8,10 +9,18 @@ roughness; ior, with the varnish's coat term wherever it is not 1, as the ``coat
 encoded tangent-space normal map), textures capped at ``TEXTURE_MAX`` pixels a
 side (a laptop GPU's budget; the viewer mip-maps them). Lights are the SphereLights of the
 variant as point lights of their luminous intensity in linear Rec.709 (cd, as the validation
-tool's built-in shader takes them), each with its abacus entry's flicker over ``FLICKER_S``
-seconds at ``FLICKER_HZ`` (its seeded generator), which the viewer plays in a loop; a flame
-(a SphereLight not ``treatAsPoint``) carries its radius, and the viewer draws its sphere with
-the luminance that gives that intensity, ``L = I / (pi r^2)``.
+tool's built-in shader takes them) and of their scotopic intensity with the rod weights of
+their spectrum (:mod:`lightsim.view.scotopic`), each with its abacus entry's flicker over
+``FLICKER_S`` seconds at ``FLICKER_HZ`` (its seeded generator), which the viewer plays in a
+loop; a flame (a SphereLight not ``treatAsPoint``) carries its radius, and the viewer draws its
+sphere with the luminance that gives that intensity, ``L = I / (pi r^2)``.
+
+With the light bake (:mod:`lightsim.view.bake`) the meshes are split until no edge is longer
+than ``BAKE_EDGE_M`` (at most ``MESH_FACES_MAX`` triangles a mesh) and every vertex carries
+``_IRRADIANCE`` and ``_IRRADIANCEBACK`` (glTF application-specific attributes): what the path
+tracer finds reaching it besides the point lights' direct light. That brings a sky
+(``DomeLight``, through the window's ``PortalLight``) and its sun into the viewer; distant and
+area lights other than spheres are refused, naming the prim.
 """
 
 from __future__ import annotations
@@ -27,6 +36,12 @@ from lightsim.errors import SceneError
 
 __all__ = ["TEXTURE_MAX", "FLICKER_S", "FLICKER_HZ", "ViewerScene", "export_view"]
 
+BAKE_EDGE_M = 0.2
+"""Longest triangle edge of a mesh whose irradiance is baked at its vertices..."""
+
+MESH_FACES_MAX = 20000
+"""... unless that would give it more triangles than this (a garden plane outside the window)."""
+
 LOGGER = logging.getLogger(__name__)
 
 TEXTURE_MAX = 2048
@@ -38,13 +53,16 @@ class ViewerScene:
     """One lighting hypothesis for the viewer: ``glb`` bytes, ``materials`` (one a mesh),
     ``lights`` (position m, intensity RGB cd, flicker series), ``camera`` (origin, forward, up,
     horizontal field of view in degrees, kept whatever the canvas's aspect, as the renderer
-    keeps it), ``display`` (the tone mapping's parameters)."""
+    keeps it), ``display`` (the tone mapping's parameters), ``baked_rod_weights`` (the rod
+    weights of the baked light; None: not baked), ``sky`` (its texture, or None)."""
 
     glb: bytes
     materials: list
     lights: list
     camera: dict
     display: dict = field(default_factory=dict)
+    baked_rod_weights: list | None = None
+    sky: dict | None = None
 
 
 def _png_data_uri(rgb01: np.ndarray) -> str:
@@ -99,13 +117,15 @@ def _flicker(source_name: str | None, rank: int) -> list | None:
 
 def _point_lights(mi, info) -> list:
     """The visible SphereLights as point lights: position (m), luminous intensity in linear
-    Rec.709 (cd), and the flicker of their abacus entry (seeded by their rank)."""
+    Rec.709 (cd), scotopic intensity (scotopic cd) and rod weights, and the flicker of their
+    abacus entry (seeded by their rank)."""
     from pxr import Usd, UsdGeom, UsdLux
 
     from lightsim.exr import xyz_to_rec709
     from lightsim.mitsuba import spectra
     from lightsim.usd.lights import LightTranslator
     from lightsim.usd.stage import world_matrix
+    from lightsim.view.scotopic import rod_weights, scotopic_intensity
 
     translator = LightTranslator(mi, info, lambda prim, message: None)
     cache = UsdGeom.XformCache(Usd.TimeCode.Default())
@@ -124,6 +144,8 @@ def _point_lights(mi, info) -> list:
         source = prim.GetAttribute("abacus:source")
         light = {"prim": str(prim.GetPath()), "position": [float(c) for c in position],
                  "intensity": [float(c) for c in xyz_to_rec709(xyz)],
+                 "scotopic": scotopic_intensity(intensity),
+                 "rodWeights": [float(w) for w in rod_weights(intensity)],
                  "flicker": _flicker(source.Get() if source else None, len(lights))}
         point = prim.GetAttribute("treatAsPoint")
         if not (point and point.Get()):     # a flame: drawn as its sphere, L = I / (pi r^2)
@@ -144,15 +166,154 @@ def _point_lights(mi, info) -> list:
     return lights
 
 
-def export_view(scene_path, variants: dict | None = None, camera: str | None = None
-                ) -> ViewerScene:
+def _refined(positions, faces, normals, uvs, edge_m):
+    """A mesh (trimesh, world space, with normals) and its uvs, its triangles split until no
+    edge is longer than ``edge_m`` (None: as it is), the normals and uvs interpolated."""
+    import trimesh
+    from trimesh import remesh
+
+    positions = np.asarray(positions, np.float64)
+    normals = np.asarray(normals if normals is not None else np.zeros_like(positions),
+                         np.float64)
+    faces = np.asarray(faces, np.int64)
+    if edge_m:
+        corners = positions[faces]
+        area = 0.5 * np.linalg.norm(np.cross(corners[:, 1] - corners[:, 0],
+                                             corners[:, 2] - corners[:, 0]), axis=1).sum()
+        edge_m = max(edge_m, float(np.sqrt(2.0 * area / MESH_FACES_MAX)))
+        # trimesh splits the long edges by their xyz and carries the other columns along
+        stacked, faces = remesh.subdivide_to_size(np.hstack([positions, normals, uvs]), faces,
+                                                  edge_m, max_iter=16)
+        positions, normals, uvs = stacked[:, :3], stacked[:, 3:6], stacked[:, 6:8]
+        length = np.linalg.norm(normals, axis=1, keepdims=True)
+        normals = np.where(length > 0, normals / np.maximum(length, 1e-12), normals)
+    mesh = trimesh.Trimesh(positions, faces, process=False,
+                           vertex_normals=normals if np.any(normals) else None)
+    return mesh, uvs
+
+
+def _mitsuba_scene(mi, translation):
+    """(Mitsuba scene, its interior integrator), as ``lightsim render`` makes them."""
+    from lightsim.mitsuba.interior import assemble
+    from lightsim.render import RenderSettings
+
+    defaults = RenderSettings()
+    scene_dict, integrator = assemble(translation.scene, translation.portals,
+                                      defaults.max_depth, defaults.rr_depth,
+                                      defaults.rr_threshold)
+    if integrator is None:
+        raise SceneError("the viewer's light bake needs a JIT variant of Mitsuba "
+                         "(llvm_ad_spectral): this machine fell back to a scalar one")
+    return mi.load_dict(scene_dict), integrator
+
+
+SKY_SIZE = (128, 64)
+"""Width and height of the sky's equirectangular texture (the sun's disk is not in it)."""
+
+
+def _sky_texture(mi, scene, integrator) -> dict | None:
+    """The sky as the viewer's background: ``{"width", "height", "rgba": base64 float16}``,
+    rows from the zenith, columns ``u = atan2(x, -z) / 2 pi + 1/2`` (linear Rec.709 cd/m^2,
+    scotopic cd/m^2 in alpha); None without a sky."""
+    import drjit as dr
+
+    from lightsim.exr import xyz_to_rec709
+    from lightsim.view.bake import _sensitivities
+
+    sky = integrator.sky if getattr(integrator, "n_portals", 0) else scene.environment()
+    if sky is None:
+        return None
+    width, height = SKY_SIZE
+    u, v = np.meshgrid((np.arange(width) + 0.5) / width, (np.arange(height) + 0.5) / height)
+    phi, theta = (u - 0.5) * 2 * np.pi, v * np.pi
+    d = np.stack([np.sin(theta) * np.sin(phi), np.cos(theta), -np.sin(theta) * np.cos(phi)],
+                 -1).reshape(-1, 3)
+    si = dr.zeros(mi.SurfaceInteraction3f, len(d))
+    si.wi = mi.Vector3f(*(-d.T).astype(np.float32))
+    grid = np.arange(360.0, 831.0, 5.0)
+    radiance = []
+    for group in np.array_split(grid, int(np.ceil(len(grid) / 4))):
+        si.wavelengths = mi.Spectrum(*[float(x) for x in np.resize(group, 4)])
+        radiance.append(np.array(sky.eval(si)).T[:, :len(group)])
+    radiance = np.concatenate(radiance, axis=1)                         # (N, 95)
+    weights = _sensitivities()[(grid - 360).astype(int)]                # (95, 4)
+    values = np.trapezoid(radiance[:, :, None] * weights[None], grid, axis=1)
+    values[:, :3] = xyz_to_rec709(values[:, :3])
+    rgba = values.reshape(height, width, 4).astype(np.float16)
+    return {"width": width, "height": height,
+            "rgba": base64.b64encode(rgba.tobytes()).decode("ascii")}
+
+
+def _bake(scene, integrator, meshes, settings: dict) -> list:
+    """Every mesh's ``_IRRADIANCE`` (front) and ``_IRRADIANCEBACK`` vertex attributes:
+    :mod:`lightsim.view.bake`'s irradiance, linear Rec.709 and scotopic lux (the back of an
+    open mesh with an eighth of the rays, as it is seen from outside the room if at all; of a
+    closed mesh, never seen, zero). Returns the baked light's rod weights
+    (:func:`lightsim.view.scotopic.rod_weights`)."""
+    import trimesh
+
+    from lightsim.mitsuba.interior import scene_flames
+    from lightsim.progress import PassProgress
+    from lightsim.view.bake import (BAKE_SPP, SMOOTH_M, inset_points, irradiance_at,
+                                    smooth_coplanar)
+    from lightsim.view.scotopic import rod_weights
+
+    flames = [(np.asarray(f.centre, float), float(f.radius)) for f in scene_flames(scene)]
+    fronts, backs = [], []
+    for index, (mesh, _) in enumerate(meshes):
+        n = np.asarray(mesh.vertex_normals, np.float64)
+        inset = inset_points(mesh.vertices, mesh.faces)
+        fronts.append((index, 0, inset, n))
+        if not trimesh.Trimesh(mesh.vertices, mesh.faces).is_watertight:
+            backs.append((index, 1, inset, -n))
+    spp = int(settings.get("spp", BAKE_SPP))
+    seed = int(settings.get("seed", 0))
+    owners, traced, sun = [], [], []
+    total = sum(len(p) for *_, p, _ in fronts + backs)
+    with PassProgress(total, enabled=bool(settings.get("progress"))) as progress:
+        for group, rays in ((fronts, spp), (backs, max(8, spp // 8))):
+            if not group:
+                continue
+            t, s, spectrum = irradiance_at(scene, integrator,
+                                           np.concatenate([g[2] for g in group]),
+                                           np.concatenate([g[3] for g in group]), rays,
+                                           seed + len(owners), progress, flames)
+            if not owners:
+                colour = spectrum           # the light of the room's visible side
+            owners += [(index, side, len(p)) for index, side, p, _ in group]
+            traced.append(t)
+            sun.append(s)
+    points = np.concatenate([g[2] for g in fronts + backs])
+    normals = np.concatenate([g[3] for g in fronts + backs])
+    traced, sun = np.concatenate(traced), np.concatenate(sun)
+    values = smooth_coplanar(points, normals, traced,
+                             float(settings.get("smooth_m", SMOOTH_M))) + sun
+    start = 0
+    for index, side, count in owners:
+        rows = slice(start, start + count)
+        start += count
+        mesh = meshes[index][0]
+        value = values[rows]
+        name = "_IRRADIANCE" if side == 0 else "_IRRADIANCEBACK"
+        mesh.vertex_attributes[name] = value.astype(np.float32)
+        if side == 0 and "_IRRADIANCEBACK" not in mesh.vertex_attributes:
+            mesh.vertex_attributes["_IRRADIANCEBACK"] = np.zeros_like(value, np.float32)
+    return [float(w) for w in rod_weights(colour)]
+
+
+def export_view(scene_path, variants: dict | None = None, camera: str | None = None,
+                bake: dict | None = None) -> ViewerScene:
     """The viewer's scene for one variant selection (see the module's docstring).
+
+    ``bake``: None for the point lights alone, or the settings of the light bake
+    (:mod:`lightsim.view.bake`: ``spp``, ``edge_m``, ``smooth_m``, ``seed``, ``progress``),
+    which also brings the sky and the sun of a daylight hypothesis into the viewer.
 
     Raises
     ------
     SceneError
-        A light the viewer cannot show yet (sun, sky, distant or area lights: the viewer has
-        point lights only), or a gprim it cannot export, naming the prim.
+        A light the viewer cannot show (a distant or area light; a sky without the bake), or
+        a gprim it cannot export, naming the prim.
     """
     import trimesh
 
@@ -166,17 +327,17 @@ def export_view(scene_path, variants: dict | None = None, camera: str | None = N
     mi, _ = mitsuba()
     info = open_stage(scene_path, variants)
     translation = translate_stage(info, camera)
+    shown = ("SphereLight", "PortalLight") + (("DomeLight",) if bake is not None else ())
     for prim in info.stage.Traverse():
-        if prim.HasAPI(UsdLux.LightAPI) and not prim.IsA(UsdLux.SphereLight) \
-                and prim.GetTypeName() != "PortalLight":      # a window: no light of its own
-            raise SceneError(f"the viewer shows point lights only; a {prim.GetTypeName()} "
-                             "(sun, sky, distant or area light) is not in it yet: view a "
-                             "candle, torch, lamp or LED variant", prim_path=str(prim.GetPath()),
-                             file=str(scene_path))
+        if prim.HasAPI(UsdLux.LightAPI) and prim.GetTypeName() not in shown and str(
+                UsdGeom.Imageable(prim).ComputeVisibility()) != UsdGeom.Tokens.invisible:
+            raise SceneError(f"the viewer shows point lights{' and a sky' if bake else ''}; "
+                             f"a {prim.GetTypeName()} is not in it yet"
+                             + ("" if bake else " (the sky needs the light bake)"),
+                             prim_path=str(prim.GetPath()), file=str(scene_path))
     materials = MaterialTranslator(mi, info, lambda prim, message: None)
     cache = UsdGeom.XformCache(Usd.TimeCode.Default())
-    scene = trimesh.Scene()
-    entries = []
+    meshes, entries = [], []
     for key in translation.scene:
         if ":" not in key:
             continue
@@ -193,22 +354,29 @@ def export_view(scene_path, variants: dict | None = None, camera: str | None = N
         elif geometry is None:
             continue
         else:
-            mesh = trimesh.Trimesh(geometry.positions, geometry.faces, process=False,
-                                   vertex_normals=geometry.normals)
             uvs = geometry.uvs if geometry.uvs is not None else np.zeros(
                 (len(geometry.positions), 2))
-        # the reader's uv has v down (Mitsuba's, glTF's); trimesh's has v up, as USD's st,
-        # and its glTF writer flips it back
-        uv = np.asarray(uvs, np.float64)
-        mesh.visual = trimesh.visual.TextureVisuals(uv=np.column_stack([uv[:, 0],
-                                                                        1.0 - uv[:, 1]]))
-        scene.add_geometry(mesh, geom_name=str(len(entries)), node_name=str(len(entries)))
+            mesh, uvs = _refined(geometry.positions, geometry.faces, geometry.normals, uvs,
+                                 bake and bake.get("edge_m", BAKE_EDGE_M))
+        meshes.append((mesh, np.asarray(uvs, np.float64)))
         entries.append(_material(materials, info.stage, str(prim.GetPath())))
     if not entries:
         raise SceneError("the scene has nothing the viewer can show", file=str(scene_path))
+    baked = sky = None
+    if bake is not None:
+        mitsuba_scene, integrator = _mitsuba_scene(mi, translation)
+        baked = _bake(mitsuba_scene, integrator, meshes, bake)
+        sky = _sky_texture(mi, mitsuba_scene, integrator)
+    scene = trimesh.Scene()
+    for index, (mesh, uv) in enumerate(meshes):
+        # the reader's uv has v down (Mitsuba's, glTF's); trimesh's has v up, as USD's st,
+        # and its glTF writer flips it back
+        mesh.visual = trimesh.visual.TextureVisuals(uv=np.column_stack([uv[:, 0],
+                                                                        1.0 - uv[:, 1]]))
+        scene.add_geometry(mesh, geom_name=str(index), node_name=str(index))
     lights = _point_lights(mi, info)
     cam = translation.camera
     view = {"origin": [float(c) for c in cam.origin], "forward": [float(c) for c in cam.forward],
             "up": [float(c) for c in cam.up], "fov_x_deg": float(cam.fov_x_deg)}
     return ViewerScene(scene.export(file_type="glb", include_normals=True), entries, lights,
-                       view)
+                       view, baked_rod_weights=baked, sky=sky)

@@ -4,9 +4,11 @@ The output folder holds ``index.html``, ``viewer.js`` (three.js 0.187, its glTF 
 lightsim's shader module, bundled by esbuild into one classic script, so the page opens from
 the file system, where browsers refuse ES modules) and ``scenes.js`` (every hypothesis: its
 glTF as base64, its materials, lights, camera and display pass, :mod:`lightsim.view.export`).
-The page draws the scene with the reference shader into a float target, then tone-maps it
-(:mod:`lightsim.view.display`) to the canvas; the visitor walks at eye height (W A S D or the
-arrows, drag to look), the flames flicker with their abacus series, and a menu switches the
+The page draws the scene with the reference shader into a float target (linear Rec.709
+radiance, scotopic luminance in alpha), adding each vertex's baked light, then tone-maps it
+(:mod:`lightsim.view.display`: the photopic, mesopic or scotopic model at the hypothesis's
+adaptation) to the canvas; the visitor walks at eye height (W A S D or the arrows, drag to
+look), the flames flicker with their abacus series (a box stops them), and a menu switches the
 hypothesis. Without WebGL 2 the page says so instead of showing a black canvas.
 
 three.js and esbuild come from npm into the virtual environment's ``node`` folder (``make
@@ -50,8 +52,9 @@ function fail(text) {
 }
 
 const DISPLAY_FRAGMENT = `
-uniform sampler2D source;
+uniform sampler2D source;        // linear Rec.709 cd/m^2, scotopic cd/m^2 in alpha
 uniform mat3 toDisplay;
+uniform vec3 rods;               // what a scotopic cd/m^2 adds (mesopic, scotopic vision)
 uniform float shoulderWhite;
 in vec2 vUv;
 out vec4 fragColor;
@@ -59,7 +62,8 @@ float encode(float c) {
   return c <= 0.0031308 ? 12.92 * c : 1.055 * pow(c, 1.0 / 2.4) - 0.055;
 }
 void main() {
-  vec3 rgb = toDisplay * texture(source, vUv).rgb;
+  vec4 seen = texture(source, vUv);
+  vec3 rgb = toDisplay * seen.rgb + rods * seen.a;
   float y = max(dot(rgb, vec3(0.2126, 0.7152, 0.0722)), 0.0);
   float mapped = y * (1.0 + y / (shoulderWhite * shoulderWhite)) / (1.0 + y);
   rgb = max(rgb * (y > 0.0 ? mapped / y : 0.0), 0.0);
@@ -69,9 +73,25 @@ void main() {
 const FLAME_VERTEX = `
 void main() { gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0); }`;
 const FLAME_FRAGMENT = `
-uniform vec3 radiance;
+uniform vec4 radiance;           // cd/m^2 and scotopic cd/m^2
 out vec4 fragColor;
-void main() { fragColor = vec4(radiance, 1.0); }`;
+void main() { fragColor = radiance; }`;
+const SKY_VERTEX = `
+out vec3 vDirection;
+void main() {
+  vDirection = position;               // a unit sphere around the eye
+  gl_Position = projectionMatrix * viewMatrix * vec4(position + cameraPosition, 1.0);
+}`;
+const SKY_FRAGMENT = `
+uniform sampler2D sky;               // equirectangular, rows from the zenith
+in vec3 vDirection;
+out vec4 fragColor;
+void main() {
+  vec3 d = normalize(vDirection);
+  vec2 uv = vec2(atan(d.x, -d.z) / (2.0 * 3.14159265) + 0.5, acos(clamp(d.y, -1.0, 1.0)) /
+                 3.14159265);
+  fragColor = texture(sky, uv);
+}`;
 const DISPLAY_VERTEX = `
 out vec2 vUv;
 void main() { vUv = uv; gl_Position = vec4(position.xy, 0.0, 1.0); }`;
@@ -98,12 +118,14 @@ function start() {
   const renderer = new THREE.WebGLRenderer({canvas, antialias: false,
                                             preserveDrawingBuffer: true});
   renderer.setSize(data.width, data.height, false);
+  renderer.setClearColor(0x000000, 0);              // alpha is the scotopic channel
   const target = new THREE.WebGLRenderTarget(data.width, data.height,
                                              {type: THREE.FloatType});
   const camera = new THREE.PerspectiveCamera(50, data.width / data.height, 0.02, 100);
   const pass = new THREE.ShaderMaterial({glslVersion: THREE.GLSL3, vertexShader: DISPLAY_VERTEX,
     fragmentShader: DISPLAY_FRAGMENT, uniforms: {source: {value: target.texture},
-    toDisplay: {value: new THREE.Matrix3()}, shoulderWhite: {value: 4.0}}});
+    toDisplay: {value: new THREE.Matrix3()}, rods: {value: new THREE.Vector3()},
+    shoulderWhite: {value: 4.0}}});
   const screen = new THREE.Scene();
   const quad = new THREE.Mesh(new THREE.PlaneGeometry(2, 2), pass);
   quad.frustumCulled = false;                       // drawn in clip space, whatever the camera
@@ -127,6 +149,8 @@ function start() {
           normalMap: entry.normalMap ? texture(entry.normalMap, false, manager) : null,
           roughness: entry.roughness, ior: entry.ior, coat: entry.coat,
           coatReflectance: entry.coatReflectance, coatInternal: entry.coatInternal,
+          coatExternal: entry.coatExternal, bakedLight: Boolean(hypothesis.baked),
+          bakedRodWeights: hypothesis.baked || [0, 0, 0], scotopicAlpha: true,
           lights: hypothesis.lights.slice(0, MAX_LIGHTS)});
         material.side = THREE.DoubleSide;
         object.material = material;
@@ -138,11 +162,28 @@ function start() {
         const flame = new THREE.Mesh(new THREE.SphereGeometry(light.radius, 16, 8),
           new THREE.ShaderMaterial({glslVersion: THREE.GLSL3, vertexShader: FLAME_VERTEX,
                                     fragmentShader: FLAME_FRAGMENT,
-                                    uniforms: {radiance: {value: new THREE.Vector3()}}}));
+                                    uniforms: {radiance: {value: new THREE.Vector4()}}}));
         flame.position.set(...light.position);
         gltf.scene.add(flame);
         flames.push([i, flame.material]);
       });
+      if (hypothesis.sky) {                   // the sky: behind everything, around the eye
+        const raw = Uint8Array.from(atob(hypothesis.sky.rgba), (c) => c.charCodeAt(0));
+        const map = new THREE.DataTexture(new Uint16Array(raw.buffer), hypothesis.sky.width,
+                                          hypothesis.sky.height, THREE.RGBAFormat,
+                                          THREE.HalfFloatType);
+        map.minFilter = map.magFilter = THREE.LinearFilter;
+        map.wrapS = THREE.RepeatWrapping;
+        map.needsUpdate = true;
+        const dome = new THREE.Mesh(new THREE.SphereGeometry(1, 64, 32),
+          new THREE.ShaderMaterial({glslVersion: THREE.GLSL3, vertexShader: SKY_VERTEX,
+                                    fragmentShader: SKY_FRAGMENT, side: THREE.BackSide,
+                                    depthTest: false, depthWrite: false,
+                                    uniforms: {sky: {value: map}}}));
+        dome.renderOrder = -1;
+        dome.frustumCulled = false;
+        gltf.scene.add(dome);
+      }
       const built = {scene: gltf.scene, materials, hypothesis, flames};
       let pending = false;
       manager.onStart = () => { pending = true; };
@@ -158,9 +199,12 @@ function start() {
       const m = h.display.matrix;
       pass.uniforms.toDisplay.value.set(m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2],
                                         m[2][0], m[2][1], m[2][2]);
+      pass.uniforms.rods.value.set(...h.display.rods);
       pass.uniforms.shoulderWhite.value = h.display.shoulder_white;
       document.getElementById("caption").textContent = name + ": eye adapted to " +
-        h.display.adaptation_cd_m2.toPrecision(3) + " cd/m², " + h.lights.length + " lights";
+        h.display.adaptation_cd_m2.toPrecision(3) + " cd/m², " + h.display.model + " vision" +
+        (h.display.m !== undefined ? " (m " + h.display.m.toFixed(2) + ")" : "") + ", " +
+        h.lights.length + " lights" + (h.baked ? ", bounced light and sky baked" : "");
     };
     if (scenes[name]) go(scenes[name]); else build(data.hypotheses[name], go);
   }
@@ -201,7 +245,7 @@ function start() {
       const light = lights[i] || current.hypothesis.lights[i], series = light.flicker;
       const k = series && t !== null ? series[Math.floor(t * data.flicker_hz) % series.length]
                                      : 1.0;
-      material.uniforms.radiance.value.set(...light.intensity)
+      material.uniforms.radiance.value.set(...light.intensity, light.scotopic)
         .multiplyScalar(k / (Math.PI * light.radius * light.radius));
     }
   }
@@ -218,7 +262,7 @@ function start() {
     if (keys.has("a") || keys.has("arrowleft")) camera.position.addScaledVector(right, -step);
     if (keys.size) camera.position.y = data.eye_height_m;
     camera.rotation.set(pitch, yaw, 0, "YXZ");
-    intensities(t);
+    intensities(document.getElementById("flicker").checked ? t : null);
     renderer.setRenderTarget(target);
     renderer.render(current.scene, camera);
     renderer.setRenderTarget(null);
@@ -227,15 +271,22 @@ function start() {
     if (window.lightsimFrames > 2) window.lightsimReady = true;
   }
   frame();
-  // The radiance the shader computes (cd/m^2, linear Rec.709, rows from the bottom) with the
-  // lights at their mean intensity, for the validation against the path tracer.
-  window.lightsimRadiance = () => {
+  // The radiance the shader computes (cd/m^2, linear Rec.709, then scotopic cd/m^2; rows from
+  // the bottom) with the lights at their mean intensity, for the validation against the path
+  // tracer.
+  // {baked: false} leaves the baked light out (the point lights' direct light alone).
+  window.lightsimRadiance = (options = {}) => {
     intensities(null);
+    const baked = options.baked ?? true;
+    for (const m of current.materials)
+      m.uniforms.bakedLight.value = baked && Boolean(current.hypothesis.baked);
     renderer.setRenderTarget(target);
     renderer.render(current.scene, camera);
     const pixels = new Float32Array(data.width * data.height * 4);
     renderer.readRenderTargetPixels(target, 0, 0, data.width, data.height, pixels);
     renderer.setRenderTarget(null);
+    for (const m of current.materials)
+      m.uniforms.bakedLight.value = Boolean(current.hypothesis.baked);
     return Array.from(pixels);
   };
 }
@@ -256,10 +307,13 @@ header {{ padding: 0.5em 1em; }} canvas {{ display: block; }}
   max-width: 40em; }}
 </style></head><body>
 <header><b>{title}</b> — <label>hypothesis <select id="hypothesis">{options}</select></label>
+<label><input type="checkbox" id="flicker" checked> flicker</label>
 <span id="caption"></span><br><small>W A S D or the arrows walk at eye height; drag to look.
-The shader is lightsim's reference equation (Lambert + GGX, Fresnel for the paint's ior, the
-varnish's coat), point lights of the abacus's intensity, flickering; tone mapped by the photopic model of
-<code>lightsim tonemap</code>. {missing}</small></header>
+The shader is lightsim's reference equation (Lambert + GGX, Fresnel for the paint's ior,
+the varnish's coat), point lights of the abacus's intensity, flickering, and the light the
+path tracer finds after a bounce, from the sky and from the sun, baked at the vertices; seen
+as a visitor would (the photopic, mesopic or scotopic model of <code>lightsim tonemap</code>
+at the eye's adaptation). {missing}</small></header>
 <div id="message"></div>
 <canvas id="view" width="{width}" height="{height}"></canvas>
 <script src="scenes.js"></script>
@@ -290,8 +344,12 @@ def _bundle(folder: Path) -> None:
 
 
 def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: str = VARIANT_SET,
-                 size: tuple[int, int] = (1280, 720), force: bool = False) -> dict:
+                 size: tuple[int, int] = (1280, 720), force: bool = False,
+                 bake: dict | None = None, hypotheses: list | None = None) -> dict:
     """Write the viewer of every hypothesis of ``variant_set`` the viewer can show.
+
+    ``bake``: the light bake's settings (:func:`lightsim.view.export.export_view`; None: point
+    lights alone, and no daylight). ``hypotheses``: the variants to write (all by default).
 
     Returns
     -------
@@ -313,27 +371,35 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
     names = (list(root.GetVariantSets().GetVariantSet(variant_set).GetVariantNames())
              if root and root.GetVariantSets().HasVariantSet(variant_set) else [None])
     output = OutputSet(out_dir, ["index.html", "viewer.js", "scenes.js"], force)
-    hypotheses, missing, camera_view = {}, {}, None
-    for name in names:
+    if hypotheses:
+        unknown = sorted(set(hypotheses) - set(names))
+        if unknown:
+            raise SceneError(f"{variant_set} has no variant {', '.join(unknown)}; it has "
+                             f"{', '.join(str(n) for n in names)}", file=str(scene_path))
+        names = [n for n in names if n in hypotheses]
+    chosen, hypotheses, missing, camera_view = names, {}, {}, None
+    for name in chosen:
         variants = {variant_set: name} if name else {}
         label = name or "scene"
         try:
-            view = export_view(scene_path, variants, camera)
+            view = export_view(scene_path, variants, camera, bake)
         except SceneError as error:
-            if "point lights only" not in str(error):
+            if "is not in it yet" not in str(error):
                 raise
-            missing[label] = ("a sun, sky, distant or area light: the viewer has point "
-                              "lights only so far")
+            missing[label] = str(error).split(" is not in it yet")[0].split("; ")[-1]
             LOGGER.warning("%s: not in the viewer (%s)", label, missing[label])
             continue
         view.display = display_parameters(scene_path, variants, camera)
         camera_view = camera_view or view.camera
         hypotheses[label] = {"glb": base64.b64encode(view.glb).decode("ascii"),
                              "materials": view.materials, "lights": view.lights,
-                             "display": view.display}
+                             "display": view.display, "baked": view.baked_rod_weights,
+                             "sky": view.sky}
     if not hypotheses:
-        raise SceneError(f"no hypothesis of {variant_set!r} has only point lights, which is "
-                         "what the viewer shows so far", file=str(scene_path))
+        raise SceneError(f"no hypothesis of {variant_set!r} has lights the viewer shows "
+                         f"({'; '.join(f'{k}: {v}' for k, v in missing.items())})"
+                         + ("" if bake else "; the sky needs the light bake"),
+                         file=str(scene_path))
     width, height = size
     data = {"hypotheses": hypotheses, "camera": camera_view, "width": width, "height": height,
             "eye_height_m": EYE_HEIGHT_M, "flicker_hz": FLICKER_HZ}
@@ -341,8 +407,9 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
 
     options = "".join(f'<option value="{html.escape(n)}">{html.escape(n)}</option>'
                       for n in hypotheses)
-    note = ("Not in the viewer yet (it has point lights only): "
-            + ", ".join(html.escape(n) for n in missing) + ".") if missing else ""
+    note = ("Not in the viewer: " + "; ".join(f"{html.escape(n)} ({html.escape(why)})"
+                                              for n, why in missing.items()) + ".") \
+        if missing else ""
     with output as stage:
         _bundle(stage)
         (stage / "scenes.js").write_text("window.LIGHTSIM_VIEW = "

@@ -1,0 +1,183 @@
+"""The viewer's light bake (:mod:`lightsim.view.bake`) and rod signal
+(:mod:`lightsim.view.scotopic`) against closed forms and Mitsuba's own spectral upsampling.
+
+Integrating sphere (radius R, Lambertian albedo rho), a point source of intensity I at its
+centre: every wall point has luminance ``L = rho I / (pi R^2 (1 - rho))``, so the irradiance
+the wall receives from the wall is ``pi L``. With a flame instead (a black sphere of radius r and
+radiance L_e): a wall point sees it over the cosine-weighted fraction ``f = (r / R)^2`` of its
+hemisphere, so ``L = rho L_e f / (1 - rho (1 - f))``; the bake leaves the flame to the viewer and
+holds ``pi L (1 - f)``, and with the flame counted ``pi L (1 - f) + pi L_e f``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+POINTS = 400
+
+
+def _mi():
+    from lightsim.mitsuba.variant import mitsuba
+
+    mi, _ = mitsuba()
+    return mi
+
+
+def _integrator():
+    from lightsim.mitsuba.interior import interior_integrator
+    from lightsim.render import RenderSettings
+
+    defaults = RenderSettings()
+    return interior_integrator(defaults.max_depth, defaults.rr_depth,
+                               rr_threshold=defaults.rr_threshold)
+
+
+def _wall_points(radius=1.0, seed=3):
+    d = np.random.default_rng(seed).normal(size=(POINTS, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    return d * radius * 0.9999, -d
+
+
+def _photometric(values):
+    """(Y lux, scotopic lux) per point from the bake's linear Rec.709 + scotopic channels."""
+    from lightsim.exr import XYZ_TO_REC709
+
+    xyz = values[:, :3] @ np.linalg.inv(XYZ_TO_REC709).T
+    return xyz, values[:, 3]
+
+
+def _flat_spectrum_factors():
+    """What a flat spectrum of 1 W nm^-1 is in X, Y, Z (683 lm/W) and scotopic (1700 lm/W)."""
+    from lightsim.mitsuba.film import vision_sensitivities
+    from lightsim.mitsuba.spectra import WAVELENGTHS_NM
+
+    curves, _ = vision_sensitivities()
+    integrals = np.trapezoid(curves[:4], WAVELENGTHS_NM, axis=1)
+    return integrals * np.array([683.0, 683.0, 683.0, 1700.0])
+
+
+@pytest.mark.parametrize("rho", [0.5, 0.8])
+def test_the_integrating_sphere_receives_the_closed_form(rho):
+    from lightsim.view.bake import irradiance_at
+
+    mi = _mi()
+    intensity = 100.0
+    scene = mi.load_dict({
+        "type": "scene",
+        "shell": {"type": "sphere", "radius": 1.0, "flip_normals": True,
+                  "bsdf": {"type": "diffuse", "reflectance": {"type": "spectrum", "value": rho}}},
+        "source": {"type": "point", "intensity": {"type": "spectrum", "value": intensity}}})
+    points, normals = _wall_points()
+    traced, sun, spectrum = irradiance_at(scene, _integrator(), points, normals, spp=128)
+    exact = rho * intensity / (1 - rho)                     # W m^-2 nm^-1, at every point
+    xyz, scotopic = _photometric(traced)
+    factors = _flat_spectrum_factors() * exact
+    # measured (rho 0.5): Y and scotopic within 0.08 % (0.3 % a point), X and Z within 0.7 %
+    # (4 % a point: the blue and red ends get fewer wavelengths)
+    for measured, expected, bound, spread in (
+            (xyz[:, 0], factors[0], 0.015, 0.06), (xyz[:, 1], factors[1], 0.004, 0.01),
+            (xyz[:, 2], factors[2], 0.015, 0.06), (scotopic, factors[3], 0.004, 0.01)):
+        assert measured.mean() == pytest.approx(expected, rel=bound)
+        assert measured.std() / expected < spread
+    assert not sun.any()
+    # the mean spectrum: flat, at the closed form, over the visible range
+    assert np.median(spectrum[60:360]) == pytest.approx(exact, rel=0.02)
+
+
+@pytest.mark.parametrize("flames_left_to_the_viewer", [True, False])
+def test_a_flame_is_left_to_the_viewer(flames_left_to_the_viewer):
+    from lightsim.mitsuba.interior import scene_flames
+    from lightsim.view.bake import irradiance_at
+
+    mi = _mi()
+    rho, radiance, r = 0.5, 100.0, 0.2
+    scene = mi.load_dict({
+        "type": "scene",
+        "shell": {"type": "sphere", "radius": 1.0, "flip_normals": True,
+                  "bsdf": {"type": "diffuse", "reflectance": {"type": "spectrum", "value": rho}}},
+        "flame": {"type": "sphere", "center": [0, 0, 0], "radius": r,
+                  "bsdf": {"type": "diffuse", "reflectance": 0.0},
+                  "emitter": {"type": "area", "radiance": {"type": "spectrum",
+                                                           "value": radiance}}}})
+    flames = [(np.asarray(f.centre), f.radius) for f in scene_flames(scene)]
+    assert len(flames) == 1
+    points, normals = _wall_points()
+    traced, _, _ = irradiance_at(scene, _integrator(), points, normals, spp=256,
+                                 flames=flames if flames_left_to_the_viewer else ())
+    f = r * r
+    wall = rho * radiance * f / (1 - rho * (1 - f))
+    exact = math.pi * wall * (1 - f) + (0.0 if flames_left_to_the_viewer else
+                                        math.pi * radiance * f)
+    xyz, _ = _photometric(traced)
+    # measured: within 0.3 % (flame left out) and 1 % (counted, the flame found by chance)
+    assert xyz[:, 1].mean() == pytest.approx(_flat_spectrum_factors()[1] * exact, rel=0.02)
+
+
+def test_the_filter_keeps_a_ramp_and_does_not_cross_a_corner():
+    """Irradiance rising linearly along a floor is kept inside it (a symmetric filter keeps a
+    linear function); the wall beside it, another normal, is not mixed in, nor a shelf 5 cm
+    above the floor; the floor's two halves, as two meshes, are filtered together."""
+    from lightsim.view.bake import smooth_coplanar
+
+    grid = np.stack(np.meshgrid(np.linspace(0, 2, 41), np.linspace(0, 2, 41)), -1).reshape(-1, 2)
+    floor = np.column_stack([grid[:, 0], np.zeros(len(grid)), grid[:, 1]])
+    wall = np.column_stack([np.zeros(len(grid)), grid[:, 0], grid[:, 1]])
+    points = np.vstack([floor, wall])
+    normals = np.vstack([np.tile([0, 1.0, 0], (len(grid), 1)), np.tile([1.0, 0, 0],
+                                                                      (len(grid), 1))])
+    shelf = floor[floor[:, 0] > 1.0] + [0.0, 0.05, 0.0]
+    points = np.vstack([points, shelf])
+    normals = np.vstack([normals, np.tile([0, 1.0, 0], (len(shelf), 1))])
+    values = np.zeros((len(points), 4))
+    values[: len(grid), 1] = 1.0 + floor[:, 0]              # the floor: a ramp
+    values[len(grid): 2 * len(grid), 1] = 50.0              # the wall: far brighter
+    values[2 * len(grid):, 1] = 20.0                        # the shelf
+    smoothed = smooth_coplanar(points, normals, values, 0.1)
+    inside = (floor[:, 0] > 0.3) & (floor[:, 0] < 1.7) & (floor[:, 2] > 0.3) & \
+        (floor[:, 2] < 1.7)
+    np.testing.assert_allclose(smoothed[: len(grid)][inside, 1], values[: len(grid)][inside, 1],
+                               rtol=2e-3)   # points tied at the kernel's radius
+    assert smoothed[: len(grid), 1].max() < 3.01
+    np.testing.assert_allclose(smoothed[len(grid): 2 * len(grid), 1], 50.0)
+    np.testing.assert_allclose(smoothed[2 * len(grid):, 1], 20.0)
+
+
+def test_a_vertex_on_a_seam_starts_its_rays_inside_its_triangles():
+    from lightsim.view.bake import inset_points
+
+    vertices = np.array([[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1.0]])
+    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    inset = inset_points(vertices, faces, 0.01)
+    np.testing.assert_allclose(np.linalg.norm(inset - vertices, axis=1), 0.01)
+    assert np.all((inset[:, [0, 2]] > 0) & (inset[:, [0, 2]] < 1))     # off every edge
+    np.testing.assert_allclose(inset[:, 1], 0.0)                        # in the plane
+
+
+@pytest.mark.parametrize("source", ["candle/beeswax", "led/museum-spot-3000k"])
+def test_the_rod_weights_give_the_scotopic_albedo(source):
+    """``w . rgb`` against the scotopic albedo integrated over the reflectance Mitsuba itself
+    gives the albedo (``srgb_model_eval``) under the light's spectrum: within 2 % of it (or
+    0.005) for albedos the fit did not see."""
+    import abacus
+
+    from lightsim.mitsuba.film import vision_sensitivities
+    from lightsim.mitsuba.spectra import WAVELENGTHS_NM, sd_to_array
+    from lightsim.view.scotopic import rod_weights
+
+    mi = _mi()
+    spectrum = sd_to_array(abacus.get(source).spd)
+    weights = rod_weights(spectrum)
+    v_prime = vision_sensitivities()[0][3]
+    rng = np.random.default_rng(11)
+    for rgb in rng.random((12, 3)) * 0.9 + 0.05:
+        coefficients = mi.srgb_model_fetch(mi.ScalarColor3f(*[float(c) for c in rgb]))
+        reflectance = np.concatenate([
+            np.array(mi.srgb_model_eval(mi.Array3f(*coefficients),
+                                        mi.Spectrum(*[float(x) for x in group]))).ravel()
+            for group in np.resize(WAVELENGTHS_NM, 472).reshape(-1, 4)])[:len(WAVELENGTHS_NM)]
+        exact = np.trapezoid(reflectance * spectrum * v_prime, WAVELENGTHS_NM) / np.trapezoid(
+            spectrum * v_prime, WAVELENGTHS_NM)
+        assert weights @ rgb == pytest.approx(exact, rel=0.02, abs=0.005), rgb
