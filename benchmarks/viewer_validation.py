@@ -2,7 +2,7 @@
 
 For each hypothesis ``lightsim view`` can show, the viewer's radiance (its float target, the
 lights at their mean intensity, read back from headless Chromium's SwiftShader WebGL 2) is
-written as a linear Rec.709 EXR and compared by ``lightsim validate`` with the path tracer's
+written as an EXR (``lightsim view --snapshot``) and compared by ``lightsim validate`` with the path tracer's
 direct-light (max depth 2) and full (max depth 8) renders of the same camera: mean and 95th
 percentile CIEDE2000 (under one white: the truth's 99th-percentile luminance), mean HDR-FLIP,
 and the median luminance ratio. Two readings of the same viewer: its point lights alone
@@ -25,38 +25,16 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 CAMERA = "/Camerino/Cameras/Room"
 
 
-def viewer_radiance(folder: Path, hypothesis: str, size, baked: bool) -> np.ndarray:
-    from selenium.webdriver.common.by import By
-    from selenium.webdriver.support.ui import Select
-
-    from tests.browser import headless_chromium
-
-    browser = headless_chromium(folder / f"profile-{hypothesis}", "600,500")
-    try:
-        browser.get((folder / "viewer" / "index.html").as_uri())
-        while browser.execute_script("return window.lightsimReady || null") is None:
-            time.sleep(0.2)
-        Select(browser.find_element(By.ID, "hypothesis")).select_by_value(hypothesis)
-        time.sleep(2.0)
-        pixels = browser.execute_script(
-            f"return window.lightsimRadiance({{baked: {str(baked).lower()}}})")
-    finally:
-        browser.quit()
-    return np.array(pixels, np.float64).reshape(size[1], size[0], 4)[::-1, :, :3]
-
-
 def main():
     from lightsim.cli.arguments import resolution
-    from lightsim.exr import XYZ_TO_REC709, write_render_exr
     from lightsim.validate.tool import ValidationSettings, validate_scene
     from lightsim.view.bake import BAKE_SPP
+    from lightsim.view.snapshot import snapshot_viewer
     from lightsim.view.viewer import write_viewer
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -80,11 +58,8 @@ def main():
             variants = {"lighting": hypothesis}
             candidates = []
             for baked in (True,) if hypothesis.startswith("day") else (False, True):
-                rgb = viewer_radiance(folder, hypothesis, args.resolution, baked)
-                exr = folder / f"viewer_{hypothesis}_{baked}.exr"
-                write_render_exr(exr, rgb @ np.linalg.inv(XYZ_TO_REC709).T,
-                                 {"viewer": hypothesis},
-                                 extra={"R": rgb[..., 0], "G": rgb[..., 1], "B": rgb[..., 2]})
+                [exr] = snapshot_viewer(folder / "viewer", folder / f"snapshots_{baked}",
+                                        [hypothesis], baked)
                 candidates.append(("viewer + bake" if baked else "viewer, point lights",
                                    str(exr)))
             if not hypothesis.startswith("day"):

@@ -242,6 +242,44 @@ def test_the_viewers_rod_signal_is_the_path_tracers(viewer, tmp_path, hypothesis
     assert ours == pytest.approx(truth, rel=0.02), (ours, truth)
 
 
+def test_the_validation_loop_measures_what_the_bake_brings(viewer, tmp_path):
+    """``lightsim view --snapshot``'s files through ``lightsim validate``: by candlelight the
+    viewer with its baked light is at most 0.65 of the point lights' CIEDE2000 from the path
+    tracer's full render, and within 25 % of its median luminance, while against the direct
+    light alone the point lights are the closer (measured at this size, 32 rays a vertex,
+    truths at 32 spp: mean CIEDE2000 4.5 against 8.9)."""
+    from lightsim.validate.tool import ValidationSettings, validate_scene
+    from lightsim.view.snapshot import snapshot_viewer
+
+    out, _ = viewer
+    figures = {}
+    for baked in (True, False):
+        [exr] = snapshot_viewer(out, tmp_path / f"snap_{baked}", ["night_candles"], baked)
+        assert exr.with_suffix(".png").is_file()
+        report = validate_scene(CAMERINO, str(exr), tmp_path / f"validation_{baked}",
+                                {"lighting": "night_candles"}, CAMERA,
+                                ValidationSettings(spp=32, resolution=SIZE))
+        figures[baked] = report["ground_truths"]
+    full, full_point = figures[True]["full"], figures[False]["full"]
+    assert full["delta_e2000"]["mean"] < 0.65 * full_point["delta_e2000"]["mean"], (
+        full["delta_e2000"], full_point["delta_e2000"])
+    assert 0.8 < full["luminance_ratio"]["median"] < 1.25, (full["luminance_ratio"],
+                                                             full_point["luminance_ratio"])
+    assert figures[False]["direct"]["delta_e2000"]["mean"] < \
+        figures[True]["direct"]["delta_e2000"]["mean"]
+
+
+def test_a_snapshot_of_an_unknown_hypothesis_is_refused(viewer, tmp_path):
+    from lightsim.errors import SceneError
+    from lightsim.view.snapshot import snapshot_viewer
+
+    out, _ = viewer
+    with pytest.raises(SceneError, match="no hypothesis night_lanterns"):
+        snapshot_viewer(out, tmp_path, ["night_lanterns"])
+    with pytest.raises(SceneError, match="not a lightsim viewer folder"):
+        snapshot_viewer(tmp_path, tmp_path)
+
+
 def test_a_scene_whose_texture_is_missing_is_refused_before_writing(tmp_path):
     """A candle over a plane whose albedo texture does not exist: exit 2 naming the shader
     prim and the file, no output folder."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 from lightsim.cli.arguments import (count, fraction, input_errors, number, print_record,
                                     resolution, seconds, write_or_print)
@@ -117,6 +118,15 @@ def _view(args) -> int:
     print(f"{result['out']}/index.html: {', '.join(result['hypotheses'])}")
     for name, why in result["missing"].items():
         print(f"not in the viewer: {name} ({why})", file=sys.stderr)
+    if args.snapshot:
+        from lightsim.view.snapshot import snapshot_viewer
+
+        camera = f" --camera {args.camera}" if args.camera else ""
+        camera += " --resolution {}x{}".format(*args.canvas_size)
+        for path in snapshot_viewer(result["out"]):
+            print(f"{path} (and .png); to compare it with the path tracer: lightsim validate "
+                  f"{args.scene} --candidate {path} --variant {args.variant_set}={path.stem}"
+                  f"{camera} --out {Path(result['out']) / 'validation' / path.stem}")
     return 0
 
 
@@ -193,6 +203,9 @@ def add_commands(commands) -> None:
     view.add_argument("--bake-spp", type=count(0), default=BAKE_SPP, metavar="N",
                       help=f"rays per vertex of the light bake (bounced light, sky, sun; "
                            f"{BAKE_SPP}); 0: point lights alone, no daylight")
+    view.add_argument("--snapshot", action="store_true",
+                      help="then open it in headless Chromium and write snapshots/NAME.exr "
+                           "(the shader's radiance, for lightsim validate) and NAME.png")
     view.add_argument("--force", action="store_true", help="overwrite existing outputs")
     view.set_defaults(func=_view)
 

@@ -195,6 +195,7 @@ function start() {
   function show(name) {
     const go = (built) => {
       scenes[name] = built; current = built;
+      window.lightsimShown = name; window.lightsimShownAt = window.lightsimFrames;
       const h = built.hypothesis;
       const m = h.display.matrix;
       pass.uniforms.toDisplay.value.set(m[0][0], m[0][1], m[0][2], m[1][0], m[1][1], m[1][2],
