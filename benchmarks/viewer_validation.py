@@ -64,10 +64,12 @@ def main():
                                    str(exr)))
             if not hypothesis.startswith("day"):
                 candidates.append(("numpy builtin", "builtin"))
+            first = None
             for label, candidate in candidates:
-                report = validate_scene(scene, candidate,
-                                        folder / f"v_{hypothesis}_{label.replace(' ', '_')}",
-                                        variants, CAMERA, settings)
+                out = folder / f"v_{hypothesis}_{label.replace(' ', '_')}"
+                report = validate_scene(scene, candidate, out, variants, CAMERA, settings,
+                                        truths_from=first)
+                first = first or out
                 for truth, r in report["ground_truths"].items():
                     de = r["delta_e2000"]
                     means = r["mean_luminance_cd_m2"]

@@ -251,3 +251,26 @@ def test_normal_mapping_agrees_and_ignoring_it_is_flagged(tmp_path):
         "ground_truths"]["direct"]["delta_e2000"]["mean"]
     assert mapped <= 1.5
     assert ignored > 3 * mapped
+
+
+def test_an_earlier_validations_truths_are_reused_only_if_rendered_alike(painting, tmp_path):
+    """``--truths-from``: a ground truth rendered with the same inputs and settings is read, not
+    rendered (a truth doubled in place, its record kept, doubles the report's white); with
+    other samples per pixel it is rendered again."""
+    from lightsim.exr import provenance_of, read_render_exr, write_render_exr
+
+    def white(out, *extra):
+        args = ["validate", str(painting), "--candidate", "builtin", "--out", str(out),
+                "--resolution", "24x16", "--spp", "16", "--force", *extra]
+        assert main(args) == 0
+        return json.loads((out / "report.json").read_text())["ground_truths"]["direct"][
+            "white_luminance_cd_m2"]
+
+    first = white(tmp_path / "first")
+    channels, header = read_render_exr(tmp_path / "first" / "truth_direct.exr")
+    xyz = np.stack([channels[c] for c in "XYZ"], axis=-1)
+    write_render_exr(tmp_path / "first" / "truth_direct.exr", 2 * xyz, provenance_of(header))
+    reused = white(tmp_path / "second", "--truths-from", str(tmp_path / "first"))
+    assert reused == pytest.approx(2 * first, rel=1e-6)
+    again = white(tmp_path / "third", "--truths-from", str(tmp_path / "first"), "--spp", "17")
+    assert again == pytest.approx(first, rel=0.2) and again != pytest.approx(2 * first, rel=0.2)

@@ -258,8 +258,16 @@ def test_the_validation_loop_measures_what_the_bake_brings(viewer, tmp_path):
         assert exr.with_suffix(".png").is_file()
         report = validate_scene(CAMERINO, str(exr), tmp_path / f"validation_{baked}",
                                 {"lighting": "night_candles"}, CAMERA,
-                                ValidationSettings(spp=32, resolution=SIZE))
+                                ValidationSettings(spp=32, resolution=SIZE),
+                                truths_from=tmp_path / "validation_True")
         figures[baked] = report["ground_truths"]
+    # the second candidate reused the first's truths: the same pixels
+    from lightsim.exr import read_render_exr
+
+    for name in ("direct", "full"):
+        first, second = (read_render_exr(tmp_path / f"validation_{b}" / f"truth_{name}.exr")[0]
+                         for b in (True, False))
+        np.testing.assert_array_equal(first["Y"], second["Y"])
     full, full_point = figures[True]["full"], figures[False]["full"]
     assert full["delta_e2000"]["mean"] < 0.65 * full_point["delta_e2000"]["mean"], (
         full["delta_e2000"], full_point["delta_e2000"])

@@ -181,3 +181,33 @@ def test_the_rod_weights_give_the_scotopic_albedo(source):
         exact = np.trapezoid(reflectance * spectrum * v_prime, WAVELENGTHS_NM) / np.trapezoid(
             spectrum * v_prime, WAVELENGTHS_NM)
         assert weights @ rgb == pytest.approx(exact, rel=0.02, abs=0.005), rgb
+
+
+def test_split_triangles_leave_no_t_junction_and_keep_the_area_and_winding():
+    """A grid of triangles, one split in four: its neighbours are split too, so every edge of
+    the result is shared by two triangles or lies on the border (a T-junction would leave an
+    edge used once inside), the area is kept and every normal still points up."""
+    import trimesh
+
+    from lightsim.view.bake import split_faces
+
+    u, v = np.meshgrid(np.arange(4.0), np.arange(4.0))
+    grid = np.column_stack([u.ravel(), np.zeros(16), v.ravel()])
+    faces = []
+    for i in range(3):
+        for j in range(3):
+            a, b, c, d = 4 * i + j, 4 * i + j + 1, 4 * (i + 1) + j, 4 * (i + 1) + j + 1
+            faces += [[a, c, b], [b, c, d]]
+    faces = np.array(faces)
+    new_faces, edges = split_faces(faces, len(grid), np.array([8]))
+    vertices = np.vstack([grid, 0.5 * (grid[edges[:, 0]] + grid[edges[:, 1]])])
+    before, after = trimesh.Trimesh(grid, faces), trimesh.Trimesh(vertices, new_faces,
+                                                                 process=False)
+    assert len(new_faces) > len(faces) + 3
+    assert after.area == pytest.approx(before.area)
+    assert np.all(after.face_normals[:, 1] > 0.99)
+    once = trimesh.grouping.group_rows(np.sort(after.edges, axis=1), require_count=1)
+    border = np.sort(after.edges, axis=1)[once]
+    on_border = np.isin(vertices[border][..., 0], [0, 3]).all(axis=1) | \
+        np.isin(vertices[border][..., 2], [0, 3]).all(axis=1)
+    assert on_border.all()

@@ -80,7 +80,8 @@ def _validate(args) -> int:
                                   diffuse_model=args.diffuse_model)
     report = validate_scene(args.target, args.candidate, args.out,
                             variants=parse_variant_selections(args.variant), camera=args.camera,
-                            settings=settings, force=args.force, progress=sys.stderr.isatty())
+                            settings=settings, force=args.force, progress=sys.stderr.isatty(),
+                            truths_from=args.truths_from)
     for name, truth in report["ground_truths"].items():
         de = truth["delta_e2000"]
         print(f"{name:>6}: CIEDE2000 mean {de['mean']:.3f}, p95 {de['p95']:.3f}; HDR-FLIP mean "
@@ -223,6 +224,9 @@ def add_commands(commands) -> None:
     validate.add_argument("--candidate", help="image file (EXR/PNG/TIFF) or 'builtin'")
     validate.add_argument("--out", help="output folder (export-shader: a file)")
     validate.add_argument("--candidate-space", choices=["linear", "srgb"], default="linear")
+    validate.add_argument("--truths-from", metavar="DIR",
+                          help="an earlier validation of the same view: its ground truths are "
+                               "reused where inputs and settings match")
     validate.add_argument("--exposure-match", action="store_true",
                           help="scale the candidate's luminance onto the ground truth's")
     validate.add_argument("--diffuse-model", choices=list(DIFFUSE_MODELS), default="reference",

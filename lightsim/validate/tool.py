@@ -121,12 +121,31 @@ def _write_map(out: Path, name: str, values: np.ndarray, label: str, vmax: float
     plt.close(fig)
 
 
+def _earlier_truth(folder, name: str, provenance: dict):
+    """XYZ (H, W, 3) of ``folder/truth_NAME.exr`` if it was rendered with exactly
+    ``provenance`` (scene and its inputs' digest, variants, camera, depth, spp, size, seed)."""
+    from lightsim.exr import provenance_of, read_render_exr
+
+    path = Path(folder) / f"truth_{name}.exr" if folder else None
+    if path is None or not path.is_file():
+        return None
+    try:
+        channels, header = read_render_exr(path)
+    except Exception:               # damaged: render again
+        return None
+    if provenance_of(header) != provenance:
+        return None
+    return np.stack([channels[c] for c in "XYZ"], axis=-1).astype(np.float64)
+
+
 def validate_scene(scene, candidate: str, out_dir, variants=None, camera=None,
                    settings: ValidationSettings | None = None, force: bool = False,
-                   progress: bool = False) -> dict:
+                   progress: bool = False, truths_from=None) -> dict:
     """Compare a candidate image with the direct-only and the full ground truth.
 
-    Returns the report (also written to ``out_dir/report.json``).
+    Returns the report (also written to ``out_dir/report.json``). ``truths_from``: an earlier
+    validation's folder whose ground truths are reused where they were rendered from the same
+    inputs with the same settings (another candidate of the same view).
 
     Raises
     ------
@@ -137,7 +156,7 @@ def validate_scene(scene, candidate: str, out_dir, variants=None, camera=None,
         written as one set, :class:`lightsim.output.OutputSet`).
     """
     from lightsim.exr import write_render_exr, xyz_to_rec709
-    from lightsim.render import RenderSettings, render_xyz
+    from lightsim.render import RenderSettings, input_digest, render_xyz
     from lightsim.usd.stage import open_stage
     from lightsim.usd.translate import translate_stage
     from lightsim.validate import metrics
@@ -167,12 +186,18 @@ def validate_scene(scene, candidate: str, out_dir, variants=None, camera=None,
         if candidate == "builtin":
             report["builtin_diffuse_model"] = settings.diffuse_model
         for name, depth in GROUND_TRUTHS.items():
-            xyz, _ = render_xyz(scene, variants, camera, RenderSettings(
-                spp=settings.spp, resolution=(width, height), seed=settings.seed,
-                max_depth=depth, rfilter="box"), progress=progress)
+            provenance = {"scene": str(scene), "inputs": input_digest(scene, info),
+                          "variants": dict(variants or {}),
+                          "camera": translation.camera.prim_path, "max_depth": depth,
+                          "spp": settings.spp, "resolution": [width, height],
+                          "seed": settings.seed}
+            xyz = _earlier_truth(truths_from, name, provenance)
+            if xyz is None:
+                xyz, _ = render_xyz(scene, variants, camera, RenderSettings(
+                    spp=settings.spp, resolution=(width, height), seed=settings.seed,
+                    max_depth=depth, rfilter="box"), progress=progress)
             truth = xyz_to_rec709(xyz)
-            write_render_exr(out / f"truth_{name}.exr", xyz, {"scene": str(scene),
-                                                              "max_depth": depth})
+            write_render_exr(out / f"truth_{name}.exr", xyz, provenance)
             valid = np.isfinite(image).all(axis=2) & (metrics.luminance(truth) > 0)
             covered = valid & (metrics.luminance(image) > 0)
             if not covered.any():

@@ -24,10 +24,11 @@ is reduced to the viewer's channels: linear Rec.709 (CIE 1931, 683 lm/W) and sco
 Indirect irradiance varies slowly across a surface (Ward, Rubinstein and Clear 1988, on which
 irradiance caching rests), so the ray-traced term is filtered over ``smooth_m`` (a Gaussian over
 the vertices of the same surface: normals agreeing, coplanar within ``PLANE_M``, whichever mesh
-they belong to) before the sun, which has sharp edges, is added. A vertex's rays start
-``INSET_M`` inside its triangles, off the seams between meshes. A surface is seen from the side
-its normal points to, or from both where the mesh is open (a wall quad, a shutter panel): the
-bake then holds both sides.
+they belong to) before the sun, which has sharp edges, is added; the triangles across a sunlit
+patch's edge are then split ``SUN_LEVELS`` times, the sun computed exactly at the new vertices
+and the rest interpolated. A vertex's rays start ``INSET_M`` inside its triangles, off the
+seams between meshes. A surface is seen from the side its normal points to, or from both where
+the mesh is open (a wall quad, a shutter panel): the bake then holds both sides.
 
 References
 ----------
@@ -39,8 +40,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["BAKE_SPP", "SMOOTH_M", "PLANE_M", "INSET_M", "irradiance_at", "smooth_coplanar",
-           "inset_points"]
+__all__ = ["BAKE_SPP", "SMOOTH_M", "PLANE_M", "INSET_M", "SUN_LEVELS", "irradiance_at",
+           "sun_irradiance_at", "smooth_coplanar", "inset_points", "split_faces",
+           "refine_sun_edges"]
 
 BAKE_SPP = 128
 """Rays per vertex and side."""
@@ -53,6 +55,9 @@ PLANE_M = 0.02
 
 INSET_M = 0.01
 """How far a vertex's rays start inside its triangles (m)."""
+
+SUN_LEVELS = 3
+"""Times the triangles on a sunlit patch's edge are split (0.2 m edges become 0.025 m)."""
 
 _LAMBDA_MIN, _LAMBDA_SPAN = 360.0, 470.0
 _VISIBLE_CENTRE_NM, _VISIBLE_RATE = 538.0, 0.0072     # the density sech^2(a (lambda - c))
@@ -121,7 +126,6 @@ def irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray,
         The mean over the points of the spectral irradiance (W m^-2 nm^-1 on 360-830 nm), the
         colour of the baked light (:func:`lightsim.view.scotopic.rod_weights`).
     """
-    import drjit as dr
     import mitsuba as mi
 
     from lightsim.exr import xyz_to_rec709
@@ -131,9 +135,7 @@ def irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray,
     normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     weights = _sensitivities()
     rng = np.random.default_rng(seed)
-    # off the surface by a relative step (float32 rays), a point's own scale
-    origins = points + normals * 1e-4 * np.maximum(1.0, np.abs(points).max(axis=1,
-                                                                         keepdims=True))
+    origins = _offset(points, normals)
     sums = np.zeros((len(points), 4))
     bins, counts = np.zeros(len(weights)), np.zeros(len(weights))
     per_call = max(1, _RAYS_PER_CALL // spp)
@@ -168,29 +170,150 @@ def irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray,
             progress.end_pass(rows.stop)
     traced = np.pi * sums / spp
     spectrum = np.pi * bins / np.maximum(counts, 1.0)
-    sun = np.zeros_like(traced)
-    if getattr(integrator, "n_portals", 0) and getattr(integrator, "sun", False):
-        direction = np.array(integrator.sun_dir, np.float64)
-        cos = normals @ direction
-        lit = np.flatnonzero(cos > 0)
-        if len(lit):
-            shadow = mi.Ray3f(mi.Point3f(*origins[lit].T.astype(np.float32)),
-                              mi.Vector3f(*np.tile(direction, (len(lit), 1)).T
-                                          .astype(np.float32)))
-            seen = ~np.array(scene.ray_test(shadow))
-            grid = np.arange(_LAMBDA_MIN, _LAMBDA_MIN + _LAMBDA_SPAN + 1.0)
-            si = dr.zeros(mi.SurfaceInteraction3f)
-            spectrum_sun = []
-            for group in np.array_split(grid, int(np.ceil(len(grid) / 4))):
-                si.wavelengths = mi.Spectrum(*[float(x) for x in np.resize(group, 4)])
-                spectrum_sun.extend(np.array(integrator.sun_e.eval(si)).ravel()[:len(group)])
-            sun_spectrum = np.asarray(spectrum_sun)
-            per_normal = np.trapezoid(sun_spectrum[:, None] * weights, grid, axis=0)
-            sun[lit] = (seen * cos[lit])[:, None] * per_normal
-            spectrum = spectrum + sun_spectrum * float(np.sum(seen * cos[lit])) / len(points)
-    for values in (traced, sun):
-        values[:, :3] = xyz_to_rec709(values[:, :3])
+    sun, sun_spectrum = sun_irradiance_at(scene, integrator, points, normals)
+    spectrum = spectrum + sun_spectrum
+    traced[:, :3] = xyz_to_rec709(traced[:, :3])
     return traced, sun, spectrum
+
+
+def _offset(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Ray origins off the surface by a relative step (float32 rays), each point's own scale."""
+    return points + normals * 1e-4 * np.maximum(1.0, np.abs(points).max(axis=1, keepdims=True))
+
+
+def sun_irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """((N, 4) the sun's irradiance at ``points`` facing ``normals``: linear Rec.709 lux and
+    scotopic lux, zero in shadow; (471,) its mean spectral irradiance over the points): the
+    portal sun of the interior integrator, by a shadow ray each; zeros without one."""
+    import drjit as dr
+    import mitsuba as mi
+
+    from lightsim.exr import xyz_to_rec709
+
+    points = np.asarray(points, np.float64)
+    normals = np.asarray(normals, np.float64)
+    sun = np.zeros((len(points), 4))
+    spectrum = np.zeros(int(_LAMBDA_SPAN) + 1)
+    if not (getattr(integrator, "n_portals", 0) and getattr(integrator, "sun", False)):
+        return sun, spectrum
+    weights = _sensitivities()
+    direction = np.array(integrator.sun_dir, np.float64)
+    cos = normals @ direction
+    lit = np.flatnonzero(cos > 0)
+    if not len(lit):
+        return sun, spectrum
+    origins = _offset(points[lit], normals[lit])
+    shadow = mi.Ray3f(mi.Point3f(*origins.T.astype(np.float32)),
+                      mi.Vector3f(*np.tile(direction, (len(lit), 1)).T.astype(np.float32)))
+    seen = ~np.array(scene.ray_test(shadow))
+    grid = np.arange(_LAMBDA_MIN, _LAMBDA_MIN + _LAMBDA_SPAN + 1.0)
+    si = dr.zeros(mi.SurfaceInteraction3f)
+    values = []
+    for group in np.array_split(grid, int(np.ceil(len(grid) / 4))):
+        si.wavelengths = mi.Spectrum(*[float(x) for x in np.resize(group, 4)])
+        values.extend(np.array(integrator.sun_e.eval(si)).ravel()[:len(group)])
+    sun_spectrum = np.asarray(values)
+    per_normal = np.trapezoid(sun_spectrum[:, None] * weights, grid, axis=0)
+    sun[lit] = (seen * cos[lit])[:, None] * per_normal
+    sun[:, :3] = xyz_to_rec709(sun[:, :3])
+    return sun, sun_spectrum * float(np.sum(seen * cos[lit])) / len(points)
+
+
+def split_faces(faces: np.ndarray, count: int, chosen: np.ndarray):
+    """Split the ``chosen`` triangles in four and their neighbours in two or three, so that no
+    vertex lies on another triangle's edge (a T-junction, which opens cracks when drawn).
+
+    Returns
+    -------
+    faces : (F', 3) int
+        The new triangles, in the same winding.
+    edges : (E, 2) int
+        The vertex pair whose midpoint each new vertex ``count + i`` is.
+    """
+    faces = np.asarray(faces, np.int64)
+    sides = np.sort(np.stack([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]], 1), 2)
+    unique, inverse = np.unique(sides.reshape(-1, 2), axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1, 3)
+    marked = np.zeros(len(unique), bool)
+    marked[inverse[chosen].ravel()] = True
+    middle = np.full(len(unique), -1)
+    middle[marked] = count + np.arange(int(marked.sum()))
+    mid = middle[inverse]                                   # (F, 3): midpoint of edge k or -1
+    marks = (mid >= 0).sum(axis=1)
+    out = [faces[marks == 0]]
+    rows = np.arange(len(faces))
+    for k in range(3):
+        # one split edge, rolled to (a, b): two triangles
+        one = rows[(marks == 1) & (mid[:, k] >= 0)]
+        f, m = np.roll(faces[one], -k, axis=1), mid[one, k]
+        out += [np.column_stack([f[:, 0], m, f[:, 2]]), np.column_stack([m, f[:, 1], f[:, 2]])]
+        # two split edges, the whole one rolled to (c, a): three triangles
+        two = rows[(marks == 2) & (mid[:, k] < 0)]
+        r = (k + 1) % 3
+        f, m = np.roll(faces[two], -r, axis=1), np.roll(mid[two], -r, axis=1)
+        out += [np.column_stack([m[:, 0], f[:, 1], m[:, 1]]),
+                np.column_stack([f[:, 0], m[:, 0], m[:, 1]]),
+                np.column_stack([f[:, 0], m[:, 1], f[:, 2]])]
+    three = rows[marks == 3]
+    f, m = faces[three], mid[three]
+    out += [np.column_stack([f[:, 0], m[:, 0], m[:, 2]]),
+            np.column_stack([m[:, 0], f[:, 1], m[:, 1]]),
+            np.column_stack([m[:, 2], m[:, 1], f[:, 2]]), m]
+    return np.concatenate(out), unique[marked]
+
+
+def refine_sun_edges(mesh, uvs: np.ndarray, values: dict, sun_at, levels: int = SUN_LEVELS,
+                     contrast: float = 0.05):
+    """Split the triangles across which the sun's irradiance changes (a sunlit patch's edge)
+    ``levels`` times (:func:`split_faces`, without T-junctions), so that the patch is as sharp
+    as its vertices allow.
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        With vertex normals.
+    uvs : (N, 2) float
+    values : dict of (N, C) arrays
+        Per-vertex values carried to the new vertices by linear interpolation (the traced
+        irradiance, which varies slowly); ``values["sun"]`` is recomputed there instead.
+    sun_at : callable
+        ``sun_at(points, normals) -> (M, 4)``: the sun's irradiance.
+    contrast : float
+        A triangle is split when its vertices' sun differ by more than this fraction of the
+        mesh's brightest.
+
+    Returns
+    -------
+    (mesh, uvs, values)
+    """
+    import trimesh
+
+    for _ in range(levels):
+        sun = values["sun"][:, 1]
+        top = float(sun.max()) if len(sun) else 0.0
+        if top <= 0:
+            break
+        corners = sun[mesh.faces]
+        chosen = np.flatnonzero(corners.max(axis=1) - corners.min(axis=1) > contrast * top)
+        if not len(chosen):
+            break
+        count = len(mesh.vertices)
+        faces, edges = split_faces(mesh.faces, count, chosen)
+
+        def extended(a):
+            a = np.asarray(a, np.float64)
+            return np.concatenate([a, 0.5 * (a[edges[:, 0]] + a[edges[:, 1]])])
+
+        vertices = extended(mesh.vertices)
+        normals = extended(mesh.vertex_normals)
+        normals /= np.maximum(np.linalg.norm(normals, axis=1, keepdims=True), 1e-12)
+        uvs = extended(uvs)
+        values = {name: extended(v) for name, v in values.items()}
+        mesh = trimesh.Trimesh(vertices, faces, process=False, vertex_normals=normals)
+        fresh = np.arange(count, len(vertices))
+        values["sun"][fresh] = sun_at(inset_points(vertices, faces)[fresh], normals[fresh])
+    return mesh, uvs, values
 
 
 def smooth_coplanar(points: np.ndarray, normals: np.ndarray, values: np.ndarray,

@@ -248,14 +248,15 @@ def _bake(scene, integrator, meshes, settings: dict) -> list:
     """Every mesh's ``_IRRADIANCE`` (front) and ``_IRRADIANCEBACK`` vertex attributes:
     :mod:`lightsim.view.bake`'s irradiance, linear Rec.709 and scotopic lux (the back of an
     open mesh with an eighth of the rays, as it is seen from outside the room if at all; of a
-    closed mesh, never seen, zero). Returns the baked light's rod weights
+    closed mesh, never seen, zero); the triangles across a sunlit patch's edge are split
+    (:func:`lightsim.view.bake.refine_sun_edges`). Returns the baked light's rod weights
     (:func:`lightsim.view.scotopic.rod_weights`)."""
     import trimesh
 
     from lightsim.mitsuba.interior import scene_flames
     from lightsim.progress import PassProgress
     from lightsim.view.bake import (BAKE_SPP, SMOOTH_M, inset_points, irradiance_at,
-                                    smooth_coplanar)
+                                    refine_sun_edges, smooth_coplanar, sun_irradiance_at)
     from lightsim.view.scotopic import rod_weights
 
     flames = [(np.asarray(f.centre, float), float(f.radius)) for f in scene_flames(scene)]
@@ -286,18 +287,27 @@ def _bake(scene, integrator, meshes, settings: dict) -> list:
     points = np.concatenate([g[2] for g in fronts + backs])
     normals = np.concatenate([g[3] for g in fronts + backs])
     traced, sun = np.concatenate(traced), np.concatenate(sun)
-    values = smooth_coplanar(points, normals, traced,
-                             float(settings.get("smooth_m", SMOOTH_M))) + sun
-    start = 0
+    smoothed = smooth_coplanar(points, normals, traced, float(settings.get("smooth_m",
+                                                                            SMOOTH_M)))
+    per_mesh, start = {}, 0
     for index, side, count in owners:
         rows = slice(start, start + count)
         start += count
-        mesh = meshes[index][0]
-        value = values[rows]
-        name = "_IRRADIANCE" if side == 0 else "_IRRADIANCEBACK"
-        mesh.vertex_attributes[name] = value.astype(np.float32)
-        if side == 0 and "_IRRADIANCEBACK" not in mesh.vertex_attributes:
-            mesh.vertex_attributes["_IRRADIANCEBACK"] = np.zeros_like(value, np.float32)
+        per_mesh.setdefault(index, {})[side] = (smoothed[rows], sun[rows])
+
+    def sun_at(p, n):
+        return sun_irradiance_at(scene, integrator, p, n)[0]
+
+    for index, sides in per_mesh.items():
+        mesh, uvs = meshes[index]
+        front, front_sun = sides[0]
+        back = sum(sides[1]) if 1 in sides else np.zeros_like(front)
+        mesh, uvs, values = refine_sun_edges(mesh, uvs, {"traced": front, "sun": front_sun,
+                                                         "back": back}, sun_at)
+        mesh.vertex_attributes["_IRRADIANCE"] = (values["traced"] + values["sun"]).astype(
+            np.float32)
+        mesh.vertex_attributes["_IRRADIANCEBACK"] = values["back"].astype(np.float32)
+        meshes[index] = (mesh, uvs)
     return [float(w) for w in rod_weights(colour)]
 
 
