@@ -288,6 +288,40 @@ def test_a_snapshot_of_an_unknown_hypothesis_is_refused(viewer, tmp_path):
         snapshot_viewer(tmp_path, tmp_path)
 
 
+def test_a_luminaires_distribution_is_the_path_tracers(tmp_path):
+    """A measured luminaire (an asymmetric IES table, turned 30 deg about its axis) over a grey
+    floor, seen from above: the viewer's direct light against the path tracer's (max depth 2,
+    its goniometric emitter) pixel by pixel, median within 1 %, 90 % of the pixels within 3 %.
+    Its C = 0 and C = 180 sides differ by 1.5x, so a mirrored or unturned frame fails."""
+    from pxr import Usd
+
+    from lightsim.exr import read_render_exr
+    from lightsim.render import RenderSettings, render_channels
+    from lightsim.view.snapshot import snapshot_viewer
+    from lightsim.view.viewer import write_viewer
+    from tests.test_luminaires import SYMMETRIC, _luminaire_stage, write_ies
+    from tests.usd_builders import camera
+
+    ies = write_ies(tmp_path / "spot.ies", *SYMMETRIC["none"])
+    scene = _luminaire_stage(tmp_path, ies, None, 16)
+    stage = Usd.Stage.Open(str(scene))
+    camera(stage, "/World/Eye", (0.0, 2.4, 0.0), (-90.0, 0.0, 0.0), focal=18.0,
+           aperture=(36.0, 36.0))
+    stage.Save()
+    size = (160, 160)
+    write_viewer(scene, tmp_path / "viewer", camera="/World/Eye", size=size)
+    [exr] = snapshot_viewer(tmp_path / "viewer", tmp_path / "snap", baked=False)
+    ours = read_render_exr(exr)[0]["Y"].astype(float)
+    channels, _ = render_channels(scene, None, "/World/Eye", RenderSettings(
+        spp=64, pass_spp=64, resolution=size, max_depth=2), vision=False)
+    truth = channels[..., 1].astype(float)
+    lit = truth > 0.05 * truth.max()
+    ratio = ours[lit] / truth[lit]
+    assert lit.sum() > 5000
+    assert abs(np.median(ratio) - 1) < 0.01, np.median(ratio)
+    assert np.percentile(np.abs(ratio - 1), 90) < 0.03, np.percentile(np.abs(ratio - 1), 90)
+
+
 def test_a_scene_whose_texture_is_missing_is_refused_before_writing(tmp_path):
     """A candle over a plane whose albedo texture does not exist: exit 2 naming the shader
     prim and the file, no output folder."""

@@ -172,10 +172,10 @@ class LightTranslator:
                              file=str(self.info.path))
         return value.resolvedPath
 
-    def _luminaire(self, prim, matrix):
-        """The goniometric point of a light with a luminaire file, or None without one."""
+    def luminaire_of(self, prim):
+        """(the luminaire file's path, its intensity distribution, the spectrum scaled to 1 cd
+        (471,)) of a light with ``inputs:shaping:ies:file``, or None without one."""
         from abacus.luminaires import read_luminaire, read_spd
-        from lightsim.mitsuba.goniometric import goniometric_emitter
 
         path = self._asset(prim, "inputs:shaping:ies:file")
         if path is None:
@@ -191,9 +191,18 @@ class LightTranslator:
             source = self._abacus(prim)
             shape = (spectra.sd_to_array(source.spd) if source is not None
                      else self._usd_spectrum(prim, 1.0))
+        return path, distribution, spectra.scaled_to_luminance(shape, 1.0)
+
+    def _luminaire(self, prim, matrix):
+        """The goniometric point of a light with a luminaire file, or None without one."""
+        from lightsim.mitsuba.goniometric import goniometric_emitter
+
+        found = self.luminaire_of(prim)
+        if found is None:
+            return None
+        path, distribution, spectrum = found
         if self._attr(prim, "inputs:shaping:ies:angleScale", 0.0):
             self.warn(prim, "shaping:ies:angleScale is not applied: the file's angles are used")
-        spectrum = spectra.scaled_to_luminance(shape, 1.0)
         summary = distribution.summary()
         self._record(prim, "goniometric", spectrum * summary["peak_cd"], unit="cd (peak)",
                      luminaire=path, flux_lm=summary["flux_lm"],

@@ -9,8 +9,9 @@ which the rough-interface table refines), and ``threejs`` an ES module for
 three.js (``lightsimMaterial(THREE, options)``: a ``ShaderMaterial`` with ``glslVersion:
 THREE.GLSL3``, its vertex shader, albedo, tangent-space normal and roughness maps, and the
 varnish coat's diffuse weighting as :func:`lightsim.validate.shader.shade`'s ``coat`` model,
-its interface reflectance tabulated for the material's roughness). ``ior`` defaults: 1.55 for
-paint on a wooden panel, 1.45 on canvas.
+its interface reflectance tabulated for the material's roughness; measured luminaires'
+intensity tables; a baked irradiance per vertex; the scotopic luminance in alpha, for
+``lightsim view``). ``ior`` defaults: 1.55 for paint on a wooden panel, 1.45 on canvas.
 """
 
 from __future__ import annotations
@@ -218,6 +219,11 @@ uniform vec3 lightAxis[MAX_LIGHTS];       // a spot's beam direction (unit, worl
 uniform vec2 lightCone[MAX_LIGHTS];       // (cutoff, beam width) half-angles, rad; pi: none
 uniform float lightScotopic[MAX_LIGHTS];  // scotopic cd
 uniform vec3 lightRodWeights[MAX_LIGHTS]; // scotopic albedo = dot(w, albedo) under light i
+uniform sampler2D lightTable;    // luminaires: I / I_peak, gamma 0..180 by 1 deg across,
+                                 // C 0..360 by 5 deg down, 73 rows a luminaire
+uniform float lightTableRow[MAX_LIGHTS];  // light i's first row; -1: uniform
+uniform float lightTableRows;
+uniform mat3 lightToLocal[MAX_LIGHTS];    // world * M = the type C frame (nadir -Z)
 in vec3 vWorldPosition;
 in vec3 vWorldNormal;
 in vec2 vUv;
@@ -232,6 +238,16 @@ float spotFalloff(int i, vec3 l) {
     float theta = acos(clamp(dot(-l, lightAxis[i]), -1.0, 1.0));
     if (theta >= cone.x) return 0.0;
     return theta <= cone.y ? 1.0 : (cone.x - theta) / max(cone.x - cone.y, 1e-6);
+}
+
+float distribution(int i, vec3 l) {
+    if (lightTableRow[i] < 0.0) return 1.0;
+    vec3 w = -l * lightToLocal[i];   // from the light towards the point, in its frame
+    float gamma = degrees(acos(clamp(-w.z, -1.0, 1.0)));
+    float c = degrees(atan(w.y, w.x));
+    if (c < 0.0) c += 360.0;
+    return texture(lightTable, vec2((gamma + 0.5) / 181.0,
+                                    (lightTableRow[i] + c / 5.0 + 0.5) / lightTableRows)).r;
 }
 
 float coatR(float mu) {
@@ -277,7 +293,7 @@ void main() {
         float kd = coated ? (1.0 - coatR(cosL)) * viewOut : 1.0;
         vec3 f = lightsimBRDF(n, v, l, albedo, r, ior);   // albedo / PI + specular
         float specular = f.g - albedo.g / PI;
-        float arriving = cosL / d2 * spotFalloff(i, l);
+        float arriving = cosL / d2 * spotFalloff(i, l) * distribution(i, l);
         radiance += (albedo / PI * kd + vec3(specular)) * arriving * lightIntensity[i];
         scotopic += (dot(lightRodWeights[i], albedo) / PI * kd + specular) * arriving
                   * lightScotopic[i];
@@ -307,11 +323,47 @@ function white(THREE) {{
   return texture;
 }}
 
+// The luminaires' tables stacked in one half-float texture (73 rows of 181 each).
+function luminaireUniforms(THREE, lights) {{
+  const rows = [], first = [];
+  for (const l of lights) {{
+    first.push(l.distribution ? rows.length : -1);
+    if (l.distribution) rows.push(...l.distribution);
+  }}
+  while (first.length < MAX_LIGHTS) first.push(-1);
+  let table = white(THREE);
+  if (rows.length) {{
+    const data = new Uint16Array(rows.length * 181 * 4);
+    rows.forEach((row, j) => row.forEach((v, k) => {{
+      data.fill(THREE.DataUtils.toHalfFloat(v), 4 * (181 * j + k), 4 * (181 * j + k) + 4);
+    }}));
+    table = new THREE.DataTexture(data, 181, rows.length, THREE.RGBAFormat,
+                                  THREE.HalfFloatType);
+    table.minFilter = table.magFilter = THREE.LinearFilter;
+    table.needsUpdate = true;
+  }}
+  const frame = (l) => {{
+    const m = new THREE.Matrix3();
+    if (l && l.toLocal) {{                  // columns: the local axes in world coordinates
+      const [a, b, c] = l.toLocal;
+      m.set(a[0], b[0], c[0], a[1], b[1], c[1], a[2], b[2], c[2]);
+    }}
+    return m;
+  }};
+  return {{
+    lightTable: {{value: table}},
+    lightTableRow: {{value: first}},
+    lightTableRows: {{value: Math.max(rows.length, 1)}},
+    lightToLocal: {{value: Array.from({{length: MAX_LIGHTS}}, (_, i) => frame(lights[i]))}},
+  }};
+}}
+
 // options: albedoMap (linear), normalMap, roughnessMap (G), roughness (1), ior (1.55),
 // coat (false) with coatReflectance (32 values), coatInternal and coatExternal, lights:
 // [{{position: [x, y, z] m, intensity: [r, g, b] cd, scotopic: scotopic cd, rodWeights: [r, g,
-// b], and for a spot axis: [x, y, z] and cone: [cutoff, beam] half-angles in radians}}] (at
-// most MAX_LIGHTS); bakedLight (false: the geometry's _irradiance and _irradianceback vertex
+// b], for a spot axis: [x, y, z] and cone: [cutoff, beam] half-angles in radians, for a
+// luminaire distribution: 73 rows (C 0..360 by 5 deg) of 181 values (gamma 0..180 by 1 deg) of
+// I / I_peak and toLocal: the rows of its world-to-local rotation}}] (at most MAX_LIGHTS); bakedLight (false: the geometry's _irradiance and _irradianceback vertex
 // attributes, lux, added as diffuse light) with bakedRodWeights; scotopicAlpha (false: the
 // scotopic luminance in alpha, for a mesopic display pass).
 export function lightsimUniforms(THREE, options) {{
@@ -343,6 +395,7 @@ export function lightsimUniforms(THREE, options) {{
     lightScotopic: {{value: lights.map((l) => l.scotopic || 0)
       .concat(Array(MAX_LIGHTS - lights.length).fill(0))}},
     lightRodWeights: {{value: pad(lights.map((l) => l.rodWeights || [0, 0, 0]))}},
+    ...luminaireUniforms(THREE, lights),
   }};
 }}
 

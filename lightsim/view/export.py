@@ -13,7 +13,8 @@ tool's built-in shader takes them) and of their scotopic intensity with the rod 
 their spectrum (:mod:`lightsim.view.scotopic`), each with its abacus entry's flicker over
 ``FLICKER_S`` seconds at ``FLICKER_HZ`` (its seeded generator), which the viewer plays in a
 loop; a flame (a SphereLight not ``treatAsPoint``) carries its radius, and the viewer draws its
-sphere with the luminance that gives that intensity, ``L = I / (pi r^2)``.
+sphere with the luminance that gives that intensity, ``L = I / (pi r^2)``; a light with a
+luminaire file (``inputs:shaping:ies:file``) carries its intensity table in its own frame.
 
 With the light bake (:mod:`lightsim.view.bake`) the meshes are split until no edge is longer
 than ``BAKE_EDGE_M`` (at most ``MESH_FACES_MAX`` triangles a mesh) and every vertex carries
@@ -115,10 +116,26 @@ def _flicker(source_name: str | None, rank: int) -> list | None:
     return [round(float(v), 4) for v in source.flicker(FLICKER_S, FLICKER_HZ, seed=rank)]
 
 
+LUMINAIRE_GAMMA_DEG, LUMINAIRE_C_DEG = 1.0, 5.0
+"""The viewer's grid of a luminaire's intensity table (nadir angle, C plane)."""
+
+
+def _luminaire_table(distribution) -> list:
+    """(73, 181) rows of C (0 ... 360 by 5 deg) of I / I_peak over gamma (0 ... 180 by 1 deg),
+    from :class:`abacus.luminaires.IntensityDistribution`'s own bilinear lookup."""
+    gamma = np.arange(0.0, 180.0 + 1e-9, LUMINAIRE_GAMMA_DEG)
+    c = np.arange(0.0, 360.0 + 1e-9, LUMINAIRE_C_DEG)
+    grid_g, grid_c = np.meshgrid(gamma, c)
+    table = distribution.intensity(grid_g, grid_c) / float(distribution.candela.max())
+    return [[round(float(v), 5) for v in row] for row in table]
+
+
 def _point_lights(mi, info) -> list:
     """The visible SphereLights as point lights: position (m), luminous intensity in linear
     Rec.709 (cd), scotopic intensity (scotopic cd) and rod weights, and the flicker of their
-    abacus entry (seeded by their rank)."""
+    abacus entry (seeded by their rank); a light with a luminaire file carries its peak
+    intensity, its table relative to it (:func:`_luminaire_table`) and the rows of its
+    world-to-local rotation (the type C frame: nadir along local -Z, C 0 along +X)."""
     from pxr import Usd, UsdGeom, UsdLux
 
     from lightsim.exr import xyz_to_rec709
@@ -134,11 +151,14 @@ def _point_lights(mi, info) -> list:
         if not prim.IsA(UsdLux.SphereLight) or str(UsdGeom.Imageable(prim).ComputeVisibility()) \
                 == UsdGeom.Tokens.invisible:
             continue
-        position, intensity = translator.point_equivalent(prim, world_matrix(cache, prim, info))
-        luminaire = prim.GetAttribute("inputs:shaping:ies:file")
-        if luminaire and luminaire.HasAuthoredValue():
-            LOGGER.warning("%s: the viewer shows its luminaire file's light as a uniform point "
-                           "of the abacus entry's intensity", prim.GetPath())
+        matrix = world_matrix(cache, prim, info)
+        position, intensity = translator.point_equivalent(prim, matrix)
+        luminaire = translator.luminaire_of(prim)
+        table = None
+        if luminaire is not None:           # intensity = the peak's; the table, relative
+            _, distribution, per_cd = luminaire
+            table = _luminaire_table(distribution)
+            intensity = per_cd * float(distribution.candela.max())
         xyz = spectra.K_M * np.trapezoid(intensity[:, None] * spectra.cmfs_xyz(),
                                          spectra.WAVELENGTHS_NM, axis=0)
         source = prim.GetAttribute("abacus:source")
@@ -147,6 +167,9 @@ def _point_lights(mi, info) -> list:
                  "scotopic": scotopic_intensity(intensity),
                  "rodWeights": [float(w) for w in rod_weights(intensity)],
                  "flicker": _flicker(source.Get() if source else None, len(lights))}
+        if table is not None:
+            rows = matrix[:3, :3] / np.linalg.norm(matrix[:3, :3], axis=1, keepdims=True)
+            light.update(distribution=table, toLocal=[[float(v) for v in r] for r in rows])
         point = prim.GetAttribute("treatAsPoint")
         if not (point and point.Get()):     # a flame: drawn as its sphere, L = I / (pi r^2)
             scales = np.linalg.norm(world_matrix(cache, prim, info)[:3, :3], axis=1)
@@ -158,7 +181,6 @@ def _point_lights(mi, info) -> list:
         if angle < 90.0:        # a spot, as the translator makes it (lightsim.usd.lights)
             softness = prim.GetAttribute("inputs:shaping:cone:softness")
             soft = float(np.clip(softness.Get() if softness and softness.HasValue() else 0, 0, 1))
-            matrix = world_matrix(cache, prim, info)
             axis = -matrix[2, :3] / np.linalg.norm(matrix[2, :3])
             light.update(axis=[float(c) for c in axis],
                          cone=[float(np.radians(angle)), float(np.radians(angle * (1 - soft)))])
