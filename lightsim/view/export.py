@@ -28,22 +28,20 @@ from __future__ import annotations
 
 import base64
 import io
-import logging
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from lightsim.errors import SceneError
 
-__all__ = ["TEXTURE_MAX", "FLICKER_S", "FLICKER_HZ", "ViewerScene", "export_view"]
+__all__ = ["TEXTURE_MAX", "FLICKER_S", "FLICKER_HZ", "BAKE_EDGE_M", "MESH_FACES_MAX",
+           "SKY_SIZE", "LUMINAIRE_GAMMA_DEG", "LUMINAIRE_C_DEG", "ViewerScene", "export_view"]
 
 BAKE_EDGE_M = 0.2
 """Longest triangle edge of a mesh whose irradiance is baked at its vertices..."""
 
 MESH_FACES_MAX = 20000
 """... unless that would give it more triangles than this (a garden plane outside the window)."""
-
-LOGGER = logging.getLogger(__name__)
 
 TEXTURE_MAX = 2048
 FLICKER_S, FLICKER_HZ = 8.0, 30.0
