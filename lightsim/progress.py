@@ -29,9 +29,14 @@ class PassProgress:
     enabled : bool
     stream : file, optional
         Where plain lines go (standard error by default).
+    what, unit : str
+        What is being done and what is counted (``rendering``, ``spp``; the viewer's bake:
+        ``baking``, ``vertices``).
     """
 
-    def __init__(self, total_spp: int, done: int = 0, enabled: bool = True, stream=None):
+    def __init__(self, total_spp: int, done: int = 0, enabled: bool = True, stream=None,
+                 what: str = "rendering", unit: str = "spp"):
+        self.what, self.unit = what, unit
         self.total, self.done, self.enabled = int(total_spp), int(done), enabled
         self.stream = stream or sys.stderr
         self.tty = enabled and hasattr(self.stream, "isatty") and self.stream.isatty()
@@ -51,8 +56,8 @@ class PassProgress:
             from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                        TimeElapsedColumn, TimeRemainingColumn)
 
-            self._bar = Progress(TextColumn("rendering"), BarColumn(), MofNCompleteColumn(),
-                                 TextColumn("spp {task.fields[noise]}"), TimeElapsedColumn(),
+            self._bar = Progress(TextColumn(self.what), BarColumn(), MofNCompleteColumn(),
+                                 TextColumn(self.unit + " {task.fields[noise]}"), TimeElapsedColumn(),
                                  TimeRemainingColumn(), console=Console(file=self.stream),
                                  transient=False)
             self._bar.__enter__()
@@ -96,7 +101,8 @@ class PassProgress:
 
     def _line(self, final: bool = False):
         elapsed = time.perf_counter() - self._t0
-        text = (f"rendering: {self._estimate():.0f}/{self.total} spp, {elapsed:.0f} s"
+        text = (f"{self.what}: {self._estimate():.0f}/{self.total} {self.unit}, "
+                f"{elapsed:.0f} s"
                 + (f", {self._noise_text()}" if self.noise is not None else "")
                 + (" (done)" if final else ""))
         print(text, file=self.stream, flush=True)

@@ -167,7 +167,7 @@ def irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray,
         np.add.at(counts, index.ravel(), 1.0)
         sums[rows] += channels.reshape(-1, spp, 4).sum(axis=1)
         if progress:
-            progress.end_pass(rows.stop)
+            progress.end_pass(progress.done + rows.stop - rows.start)
     traced = np.pi * sums / spp
     spectrum = np.pi * bins / np.maximum(counts, 1.0)
     sun, sun_spectrum = sun_irradiance_at(scene, integrator, points, normals)

@@ -291,7 +291,9 @@ def _bake(scene, integrator, meshes, settings: dict) -> list:
     seed = int(settings.get("seed", 0))
     owners, traced, sun = [], [], []
     total = sum(len(p) for *_, p, _ in fronts + backs)
-    with PassProgress(total, enabled=bool(settings.get("progress"))) as progress:
+    with PassProgress(total, enabled=bool(settings.get("progress")),
+                      what=f"baking {settings.get('label', 'the light')}",
+                      unit="vertices") as progress:
         for group, rays in ((fronts, spp), (backs, max(8, spp // 8))):
             if not group:
                 continue

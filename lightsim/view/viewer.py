@@ -383,7 +383,8 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
         variants = {variant_set: name} if name else {}
         label = name or "scene"
         try:
-            view = export_view(scene_path, variants, camera, bake)
+            view = export_view(scene_path, variants, camera,
+                               bake and {**bake, "label": label})
         except SceneError as error:
             if "is not in it yet" not in str(error):
                 raise
