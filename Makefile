@@ -63,10 +63,15 @@ demo: bootstrap
 		--time-budget 20s --resolution 240x160 --force
 	$(BIN)/lightsim tonemap $(DEMO_OUT)/camerino_panel__lighting-night_candles.exr \
 		--out $(DEMO_OUT)/visitor_panel_night_candles.png --force
+	# The real-time viewer of the same room by day and by candlelight (a light bake of 32 rays a
+	# vertex for time; lightsim view's default is 128).
+	$(BIN)/lightsim view scenes/camerino.usda --out $(DEMO_OUT)/viewer --camera $(DEMO_CAMERA) \
+		--hypothesis day --hypothesis night_candles --bake-spp 32 --force
 	@echo "demo outputs in $(DEMO_OUT)/:" && ls -1 $(DEMO_OUT)
 	@echo "open $(DEMO_OUT)/index.html to compare day and night as a visitor saw them;"
 	@echo "$(DEMO_OUT)/capture/scene/assets/panel/preview/sheet.png and"
-	@echo "$(DEMO_OUT)/visitor_panel_night_candles.png show a captured panel in Alfonso's frame"
+	@echo "$(DEMO_OUT)/visitor_panel_night_candles.png show a captured panel in Alfonso's frame;"
+	@echo "$(DEMO_OUT)/viewer/index.html walks through the room in real time"
 
 test: bootstrap $(TEST_TOOLS)
 	$(BIN)/python -m pytest -q
