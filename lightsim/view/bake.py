@@ -15,7 +15,9 @@ where ``L(x, w)`` is the radiance the path tracer returns along the ray from ``x
 direction ``w`` *unless that ray's first hit is an emitter's own shape* (a flame: the viewer
 draws its light), so that what is left is the light reflected by the room and the sky seen
 through the window; the second term is the sun seen from ``x`` (``V`` its visibility), which
-the path tracer's rays cannot hit. The hemisphere is sampled by the cosine (``E = pi mean(L)``),
+the path tracer's rays cannot hit (the sun of the interior integrator, which a scene has when
+its sky is seen through a ``PortalLight``; without one the sun's disk stays in the sky and only
+the rays that happen to hit it bring it, noisily). The hemisphere is sampled by the cosine (``E = pi mean(L)``),
 each ray with four stratified wavelengths drawn over 360-830 nm with the density Mitsuba's
 sensors use (a sech^2 around 538 nm that follows the colour-matching functions), and the spectrum
 is reduced to the viewer's channels: linear Rec.709 (CIE 1931, 683 lm/W) and scotopic
@@ -40,7 +42,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["BAKE_SPP", "SMOOTH_M", "PLANE_M", "INSET_M", "SUN_LEVELS", "irradiance_at",
+__all__ = ["BAKE_SPP", "SMOOTH_M", "PLANE_M", "INSET_M", "SUN_LEVELS", "viewer_sensitivities",
+           "irradiance_at",
            "sun_irradiance_at", "smooth_coplanar", "inset_points", "split_faces",
            "refine_sun_edges"]
 
@@ -64,7 +67,7 @@ _VISIBLE_CENTRE_NM, _VISIBLE_RATE = 538.0, 0.0072     # the density sech^2(a (la
 _RAYS_PER_CALL = 1 << 20
 
 
-def _sensitivities() -> np.ndarray:
+def viewer_sensitivities() -> np.ndarray:
     """(471, 4) CIE 1931 x, y, z bar and CIE 1951 V' on 360-830 nm, each times its efficacy."""
     from abacus.photometry import K_M, K_M_SCOTOPIC
     from lightsim.mitsuba.film import vision_sensitivities
@@ -133,7 +136,7 @@ def irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray,
     points = np.asarray(points, np.float64)
     normals = np.asarray(normals, np.float64)
     normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
-    weights = _sensitivities()
+    weights = viewer_sensitivities()
     rng = np.random.default_rng(seed)
     origins = _offset(points, normals)
     sums = np.zeros((len(points), 4))
@@ -197,7 +200,7 @@ def sun_irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray
     spectrum = np.zeros(int(_LAMBDA_SPAN) + 1)
     if not (getattr(integrator, "n_portals", 0) and getattr(integrator, "sun", False)):
         return sun, spectrum
-    weights = _sensitivities()
+    weights = viewer_sensitivities()
     direction = np.array(integrator.sun_dir, np.float64)
     cos = normals @ direction
     lit = np.flatnonzero(cos > 0)

@@ -238,7 +238,7 @@ def _sky_texture(mi, scene, integrator) -> dict | None:
     import drjit as dr
 
     from lightsim.exr import xyz_to_rec709
-    from lightsim.view.bake import _sensitivities
+    from lightsim.view.bake import viewer_sensitivities
 
     sky = integrator.sky if getattr(integrator, "n_portals", 0) else scene.environment()
     if sky is None:
@@ -256,7 +256,7 @@ def _sky_texture(mi, scene, integrator) -> dict | None:
         si.wavelengths = mi.Spectrum(*[float(x) for x in np.resize(group, 4)])
         radiance.append(np.array(sky.eval(si)).T[:, :len(group)])
     radiance = np.concatenate(radiance, axis=1)                         # (N, 95)
-    weights = _sensitivities()[(grid - 360).astype(int)]                # (95, 4)
+    weights = viewer_sensitivities()[(grid - 360).astype(int)]                # (95, 4)
     values = np.trapezoid(radiance[:, :, None] * weights[None], grid, axis=1)
     values[:, :3] = xyz_to_rec709(values[:, :3])
     rgba = values.reshape(height, width, 4).astype(np.float16)
