@@ -18,7 +18,7 @@ CAMERINO = ROOT / "scenes" / "camerino.usda"
 CAMERA = "/Camerino/Cameras/Visitor"
 SIZE = (320, 180)
 HYPOTHESES = ["museum_led", "night_candles", "day"]
-BAKE = {"spp": 32, "edge_m": 0.3}      # coarser than lightsim view's default, for time
+BAKE = {"spp": 16, "edge_m": 0.4}      # coarser than lightsim view's default, for time
 
 
 @pytest.fixture(scope="module")
@@ -233,7 +233,7 @@ def test_the_viewers_rod_signal_is_the_path_tracers(viewer, tmp_path, hypothesis
     finally:
         browser.quit()
     channels, _ = render_channels(CAMERINO, {"lighting": hypothesis}, CAMERA, RenderSettings(
-        spp=64, pass_spp=64, resolution=SIZE, max_depth=2))
+        spp=32, pass_spp=32, resolution=SIZE, max_depth=2))
     ours_y = radiance[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
     truth_y, truth_s = channels[..., 1].astype(float), channels[..., 3].astype(float)
     lit = (ours_y > 0.02 * np.percentile(ours_y, 99)) & (truth_y > 0) & np.isfinite(truth_s)
@@ -246,8 +246,8 @@ def test_the_validation_loop_measures_what_the_bake_brings(viewer, tmp_path):
     """``lightsim view --snapshot``'s files through ``lightsim validate``: by candlelight the
     viewer with its baked light is at most 0.65 of the point lights' CIEDE2000 from the path
     tracer's full render, and within 25 % of its median luminance, while against the direct
-    light alone the point lights are the closer (measured at this size, 32 rays a vertex,
-    truths at 32 spp: mean CIEDE2000 4.5 against 8.9)."""
+    light alone the point lights are the closer (measured at this size, 16 rays a vertex,
+    truths at 16 spp: mean CIEDE2000 5.4 against 9.3, median ratio 1.13 against 0.63)."""
     from lightsim.validate.tool import ValidationSettings, validate_scene
     from lightsim.view.snapshot import snapshot_viewer
 
@@ -258,7 +258,7 @@ def test_the_validation_loop_measures_what_the_bake_brings(viewer, tmp_path):
         assert exr.with_suffix(".png").is_file()
         report = validate_scene(CAMERINO, str(exr), tmp_path / f"validation_{baked}",
                                 {"lighting": "night_candles"}, CAMERA,
-                                ValidationSettings(spp=32, resolution=SIZE),
+                                ValidationSettings(spp=16, resolution=SIZE),
                                 truths_from=tmp_path / "validation_True")
         figures[baked] = report["ground_truths"]
     # the second candidate reused the first's truths: the same pixels
