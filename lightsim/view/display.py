@@ -13,7 +13,9 @@ matrix and a column to display-relative Rec.709 (1 = the display's peak), then a
 highlight shoulder, hue-keeping peak scaling and sRGB encoding as
 :func:`lightsim.perception.display.encode_display`. The adaptation, and with it the model
 (``auto``: photopic from 5 cd/m^2, scotopic below 0.005), is measured as ``lightsim tonemap``
-measures it, on a small path-traced render of the viewer's camera.
+measures it, on a small path-traced render of the viewer's camera, the adapting white being
+the colour of the light on the paintings it sees (the render's ``illuminant_xy``; the grey
+world of the view where it sees none).
 """
 
 from __future__ import annotations
@@ -49,20 +51,26 @@ def display_parameters(scene_path, variants, camera, model: str = "auto") -> dic
     """``{"matrix": 3x3 row-major, "rods": (3,), "shoulder_white", "adaptation_cd_m2",
     "scotopic_adaptation_cd_m2", "model", ...}`` of the viewer's display pass for one lighting
     hypothesis (``model``: auto or one of ``lightsim tonemap``'s)."""
+    from lightsim.paintings import painting_ids, painting_illuminance
     from lightsim.perception.display import SHOULDER_WHITE
     from lightsim.perception.models import choose_model, estimate_adaptation
     from lightsim.render import RenderSettings, render_channels
     from lightsim.usd.stage import open_stage
     from lightsim.usd.translate import translate_stage
 
-    translation = translate_stage(open_stage(scene_path, variants), camera)
+    info = open_stage(scene_path, variants)
+    translation = translate_stage(info, camera)
     width = ADAPTATION_RENDER["width"]
     height = max(1, int(round(width / translation.camera.aspect)))
-    channels, _ = render_channels(scene_path, variants, camera, RenderSettings(
-        spp=ADAPTATION_RENDER["spp"], pass_spp=ADAPTATION_RENDER["spp"],
-        resolution=(width, height)), vision=True)
+    settings = RenderSettings(spp=ADAPTATION_RENDER["spp"], pass_spp=ADAPTATION_RENDER["spp"],
+                              resolution=(width, height))
+    channels, _ = render_channels(scene_path, variants, camera, settings, vision=True)
+    # the adapting white of lightsim tonemap: the light on the paintings, where any are seen
+    ids, listing = painting_ids(info, translation, width, height)
+    white = painting_illuminance(scene_path, variants, camera, settings, ids,
+                                 spp=ADAPTATION_RENDER["spp"])[1] if listing else None
     adaptation = estimate_adaptation(channels[..., :3].astype(np.float64),
-                                     channels[..., 3].astype(np.float64))
+                                     channels[..., 3].astype(np.float64), white_xy=white)
     name = choose_model(adaptation) if model == "auto" else model
     matrix, rods, parameters = display_map(adaptation, name)
     return {"matrix": [[float(v) for v in row] for row in matrix],
