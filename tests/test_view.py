@@ -52,10 +52,9 @@ def _radiance(browser, baked=True) -> np.ndarray:
 
 
 def _hypothesis_data(out, name) -> dict:
-    import json
+    from lightsim.view.snapshot import viewer_data
 
-    text = (out / "scenes.js").read_text()
-    return json.loads(text[text.index("=") + 1:].strip().rstrip(";"))["hypotheses"][name]
+    return viewer_data(out)["hypotheses"][name]
 
 
 def _open(browser, out):

@@ -35,7 +35,8 @@ import numpy as np
 from lightsim.errors import SceneError
 
 __all__ = ["TEXTURE_MAX", "FLICKER_S", "FLICKER_HZ", "BAKE_EDGE_M", "MESH_FACES_MAX",
-           "SKY_SIZE", "LUMINAIRE_GAMMA_DEG", "LUMINAIRE_C_DEG", "ViewerScene", "export_view"]
+           "SKY_SIZE", "LUMINAIRE_GAMMA_DEG", "LUMINAIRE_C_DEG", "LightNotShown", "ViewerScene",
+           "export_view"]
 
 BAKE_EDGE_M = 0.2
 """Longest triangle edge of a mesh whose irradiance is baked at its vertices..."""
@@ -45,6 +46,15 @@ MESH_FACES_MAX = 20000
 
 TEXTURE_MAX = 2048
 FLICKER_S, FLICKER_HZ = 8.0, 30.0
+
+
+class LightNotShown(SceneError):
+    """A light the viewer cannot show (``kind``: its UsdLux type); its hypothesis is left out
+    of the viewer, not the whole scene."""
+
+    def __init__(self, message: str, kind: str, **where):
+        super().__init__(message, **where)
+        self.kind = kind
 
 
 @dataclass
@@ -363,10 +373,11 @@ def export_view(scene_path, variants: dict | None = None, camera: str | None = N
     for prim in info.stage.Traverse():
         if prim.HasAPI(UsdLux.LightAPI) and prim.GetTypeName() not in shown and str(
                 UsdGeom.Imageable(prim).ComputeVisibility()) != UsdGeom.Tokens.invisible:
-            raise SceneError(f"the viewer shows point lights{' and a sky' if bake else ''}; "
-                             f"a {prim.GetTypeName()} is not in it yet"
-                             + ("" if bake else " (the sky needs the light bake)"),
-                             prim_path=str(prim.GetPath()), file=str(scene_path))
+            raise LightNotShown(f"the viewer shows point lights{' and a sky' if bake else ''}; "
+                                f"a {prim.GetTypeName()} is not in it yet"
+                                + ("" if bake else " (the sky needs the light bake)"),
+                                prim_path=str(prim.GetPath()), file=str(scene_path),
+                                kind=prim.GetTypeName())
     materials = MaterialTranslator(mi, info, lambda prim, message: None)
     cache = UsdGeom.XformCache(Usd.TimeCode.Default())
     meshes, entries = [], []

@@ -21,10 +21,17 @@ import numpy as np
 
 from lightsim.errors import SceneError
 
-__all__ = ["READY_TIMEOUT_S", "snapshot_viewer"]
+__all__ = ["READY_TIMEOUT_S", "viewer_data", "snapshot_viewer"]
 
 READY_TIMEOUT_S = 120.0
 """How long the page may take to draw its first frames."""
+
+
+def viewer_data(folder) -> dict:
+    """What a written viewer holds (``scenes.js``: hypotheses, camera, size)."""
+    scenes = Path(folder) / "scenes.js"
+    text = scenes.read_text()
+    return json.loads(text[text.index("=") + 1:].strip().rstrip(";"))
 
 
 def _wait(browser, what: str, script: str, timeout: float = READY_TIMEOUT_S):
@@ -62,8 +69,7 @@ def snapshot_viewer(folder, out_dir=None, hypotheses=None, baked: bool = True) -
     if not page.is_file() or not scenes.is_file():
         raise SceneError("not a lightsim viewer folder (no index.html and scenes.js): write "
                          "one with lightsim view", file=str(folder))
-    text = scenes.read_text()
-    data = json.loads(text[text.index("=") + 1:].strip().rstrip(";"))
+    data = viewer_data(folder)
     names = list(data["hypotheses"]) if not hypotheses else list(hypotheses)
     unknown = sorted(set(names) - set(data["hypotheses"]))
     if unknown:

@@ -365,7 +365,7 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
     from lightsim.output import OutputSet
     from lightsim.usd.stage import open_stage
     from lightsim.view.display import display_parameters
-    from lightsim.view.export import FLICKER_HZ, export_view
+    from lightsim.view.export import FLICKER_HZ, LightNotShown, export_view
 
     info = open_stage(scene_path)
     root = info.stage.GetDefaultPrim()
@@ -385,10 +385,9 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
         try:
             view = export_view(scene_path, variants, camera,
                                bake and {**bake, "label": label})
-        except SceneError as error:
-            if "is not in it yet" not in str(error):
-                raise
-            missing[label] = str(error).split(" is not in it yet")[0].split("; ")[-1]
+        except LightNotShown as error:
+            missing[label] = (f"a {error.kind}, which the viewer does not show"
+                              + ("" if bake is not None else " without the light bake"))
             LOGGER.warning("%s: not in the viewer (%s)", label, missing[label])
             continue
         view.display = display_parameters(scene_path, variants, camera)
