@@ -64,9 +64,9 @@ demo: bootstrap
 	$(BIN)/lightsim tonemap $(DEMO_OUT)/camerino_panel__lighting-night_candles.exr \
 		--out $(DEMO_OUT)/visitor_panel_night_candles.png --force
 	# The real-time viewer of the same room by day and by candlelight (a light bake of 32 rays a
-	# vertex for time; lightsim view's default is 128).
+	# vertex for time; lightsim view's default is 128), with plaster walls: it has no metals yet.
 	$(BIN)/lightsim view scenes/camerino.usda --out $(DEMO_OUT)/viewer --camera $(DEMO_CAMERA) \
-		--hypothesis day --hypothesis night_candles --bake-spp 32 --force
+		--hypothesis day --hypothesis night_candles --variant walls=plaster --bake-spp 32 --force
 	@echo "demo outputs in $(DEMO_OUT)/:" && ls -1 $(DEMO_OUT)
 	@echo "open $(DEMO_OUT)/index.html to compare day and night as a visitor saw them;"
 	@echo "$(DEMO_OUT)/capture/scene/assets/panel/preview/sheet.png and"

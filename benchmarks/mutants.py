@@ -84,6 +84,22 @@ MUTANTS = [
     ("fused GGX highlight without Fresnel", "capture_pipeline/ps/fused.py",
      "lobe = fresnel_dielectric(h_v, ior, dr) * distribution",
      "lobe = 1.0 * distribution", ["tests/test_ps_fused.py"]),
+    ("coated conductor: the refraction's Jacobian without 1/eta^2",
+     "lightsim/mitsuba/coated_conductor.py",
+     "jacobian = cos_o / (self.eta * self.eta * wo_in.z)", "jacobian = cos_o / wo_in.z",
+     ["tests/test_coated_conductor.py"]),
+    ("coated conductor: Beer-Lambert along the outside angle",
+     "lightsim/mitsuba/coated_conductor.py",
+     "si, wi_in.z, cos_in_o, active & ~mirror & leaves)",
+     "si, mi.Frame3f.cos_theta(si.wi), cos_in_o, active & ~mirror & leaves)",
+     ["tests/test_coated_conductor.py"]),
+    ("coated conductor: no exit Fresnel", "lightsim/mitsuba/coated_conductor.py",
+     "weight = base_weight * (1.0 - f_o) * self", "weight = base_weight * self",
+     ["tests/test_coated_conductor.py"]),
+    ("coated conductor: the metal's index not relative to the coat's",
+     "lightsim/mitsuba/coated_conductor.py",
+     '"k": _regular(wavelengths, k / coat_ior)', '"k": _regular(wavelengths, k)',
+     ["tests/test_coated_conductor.py"]),
 ]
 """(name, file, exact original text, mutated text, tests of the area)."""
 

@@ -36,7 +36,8 @@ def main():
         t0 = time.perf_counter()
         result = write_viewer(ROOT / "scenes" / "camerino.usda", folder / "viewer",
                               camera="/Camerino/Cameras/Room", size=args.size,
-                              bake={"spp": args.bake_spp} if args.bake_spp else None)
+                              bake={"spp": args.bake_spp} if args.bake_spp else None,
+                              variants={"walls": "plaster"})
         print(f"lightsim view: {time.perf_counter() - t0:.1f} s")
         width, height = args.size
         browser = headless_chromium(folder / "profile", f"{width + 40},{height + 160}")

@@ -28,6 +28,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 CAMERA = "/Camerino/Cameras/Room"
+ROOM = {"walls": "plaster"}     # the viewer has no metals yet: the room without its corami
 
 
 def main():
@@ -51,11 +52,12 @@ def main():
         folder = Path(tmp)
         t0 = time.perf_counter()
         result = write_viewer(scene, folder / "viewer", camera=CAMERA, size=args.resolution,
-                              bake={"spp": args.bake_spp}, hypotheses=args.hypothesis)
+                              bake={"spp": args.bake_spp}, hypotheses=args.hypothesis,
+                              variants=ROOM)
         print(f"viewer written in {time.perf_counter() - t0:.0f} s "
               f"({len(result['hypotheses'])} hypotheses, bake {args.bake_spp} rays a vertex)")
         for hypothesis in result["hypotheses"]:
-            variants = {"lighting": hypothesis}
+            variants = {"lighting": hypothesis, **ROOM}
             candidates = []
             for baked in (True,) if hypothesis.startswith("day") else (False, True):
                 [exr] = snapshot_viewer(folder / "viewer", folder / f"snapshots_{baked}",

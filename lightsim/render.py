@@ -245,6 +245,7 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
     from lightsim.mitsuba.spectra import LUMINANCE_PER_FILM_Y
     from lightsim.mitsuba.variant import mitsuba
     from lightsim.progress import PassProgress
+    from lightsim.usd.evidence import evidence_listing
     from lightsim.usd.stage import open_stage
     from lightsim.usd.translate import sensor_dict, translate_stage
 
@@ -387,6 +388,7 @@ def render_channels(scene_path, variants: dict | None = None, camera: str | None
         "up_axis": info.up_axis,
         "counts": translation.counts,
         "lights": translation.lights,
+        "evidence": evidence_listing(info.stage),
         "warnings": [{"prim": p, "message": m} for p, m in translation.warnings],
         "seconds": {"translate": round(t_translate, 3), "render": round(t_render, 3),
                     "guides": round(t_guides, 3)},

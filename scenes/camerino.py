@@ -1,11 +1,18 @@
 """A parametric model of the camerino of Villa d'Este at Tivoli, written as a USD stage.
 
 The room is plausible rather than surveyed (the surveyed plan is future work): 4.6 m (east-west)
-by 5.2 m (north-south), 4.2 m high, plastered walls, a terracotta floor of 30 cm tiles, a wooden
+by 5.2 m (north-south), 4.2 m high, its walls hung with corami (embossed leather, silver leaf
+under a yellow varnish: :mod:`scenes.materials`), a terracotta floor of 30 cm tiles, a wooden
 coffered ceiling, an east window (1.0 x 1.6 m, sill at 1.0 m) with two outward shutters, and a
-door in the west wall. Titian's portrait of Alfonso I d'Este (canvas 984 x 1270 mm, in a frame of
-1230 x 1540 mm) hangs on the north wall above a credenza; two placeholders hang on the west and
-south walls. A visitor's camera stands 3 m from the portrait at an eye height of 1.6 m.
+door in the west wall. The seven paintings the sources place in the camerino hang on the north,
+west and south walls (:mod:`scenes.paintings`: Titian's Alfonso I d'Este above a credenza on
+the north wall, Mazzolino's two panels beside it), each a placeholder that says so until a
+captured asset replaces it. A visitor's camera stands 3 m from the portrait at an eye height
+of 1.6 m, and one before each painting (``View<name>``).
+
+Every element (geometry, material, light, painting) carries its evidence level and source
+(:mod:`scenes.evidence`): documented, analogous (from elsewhere in Villa d'Este) or
+hypothetical.
 
 Conventions: metres (``metersPerUnit = 1``), +Y up, -Z is north, +X east.
 
@@ -18,6 +25,9 @@ Variant sets:
   olive-oil lamps) and ``museum_led`` (two 3000 K LED spots). Each lighting variant selects the
   shutters' variant, which ``--variant shutters=...`` overrides.
 * ``shutters`` on ``/Camerino/Window``: ``open`` and ``closed``.
+* ``walls`` on ``/Camerino/Looks/Walls`` (see ``WALLS``): ``corami`` (the sources' gilded
+  leather, selected) and ``plaster`` (the room without it), a hypothetical element a study can
+  swap.
 
 ``build_camerino()`` writes the same bytes every time (textures included), so the committed file
 can be checked against a rebuild.
@@ -29,7 +39,12 @@ import math
 import os
 from pathlib import Path
 
-__all__ = ["ROOM", "PAINTINGS", "DEFAULT_SCENE", "build_camerino"]
+from scenes.evidence import mark
+from scenes.materials import layered_metal, preview_material as _material
+from scenes.paintings import IOR_BY_SUPPORT, PAINTINGS, PLACEMENT_SOURCE, viewing_distance_m
+
+__all__ = ["ROOM", "PAINTINGS", "DEFAULT_SCENE", "CAMERAS", "LIGHTING", "WALLS",
+           "build_camerino"]
 
 DEFAULT_SCENE = Path(__file__).with_name("camerino.usda")
 
@@ -37,27 +52,8 @@ ROOM = {"width_m": 4.6, "depth_m": 5.2, "height_m": 4.2, "eye_height_m": 1.6,
         "viewing_distance_m": 3.0}
 """Room size (x, z, y) and the visitor's eye height and distance to the portrait."""
 
-PAINTINGS = {
-    "Alfonso": {"title": "Titian, Portrait of Alfonso I d'Este", "wall": "north",
-                "canvas_mm": (984, 1270), "frame_mm": (1230, 1540), "centre_height_m": 1.95,
-                "along_m": 0.0, "texture": "alfonso_placeholder.png", "support": "canvas"},
-    "WestPlaceholder": {"title": "placeholder (landscape)", "wall": "west",
-                        "canvas_mm": (1500, 1200), "frame_mm": (1700, 1400),
-                        "centre_height_m": 2.0, "along_m": -1.2,
-                        "texture": "landscape_placeholder.png", "support": "canvas"},
-    "SouthPlaceholder": {"title": "placeholder (devotional panel)", "wall": "south",
-                         "canvas_mm": (800, 1000), "frame_mm": (960, 1160),
-                         "centre_height_m": 1.9, "along_m": 0.0,
-                         "texture": "madonna_placeholder.png", "support": "wood"},
-}
-"""Paintings: sizes (width, height) in mm, placement, placeholder texture, support."""
-
 WALL_YAW_DEG = {"north": 0.0, "south": 180.0, "west": 90.0, "east": -90.0}
 """Rotation about +Y that turns an asset facing +z towards the room from each wall."""
-
-IOR_BY_SUPPORT = {"wood": 1.55, "canvas": 1.45}
-"""Refractive index of the varnished paint layer by support."""
-
 
 def _quad(stage, path, corners, st=None, material=None):
     from pxr import UsdGeom, Vt
@@ -120,47 +116,6 @@ def _bind(gprim, material):
     UsdShade.MaterialBindingAPI.Apply(gprim.GetPrim()).Bind(material)
 
 
-def _material(stage, path, diffuse=(0.5, 0.5, 0.5), texture=None, roughness=0.5, ior=1.5,
-              metallic=0.0, st_scale=None):
-    """A UsdPreviewSurface material, optionally with an sRGB diffuse texture."""
-    from pxr import Sdf, UsdShade
-
-    material = UsdShade.Material.Define(stage, path)
-    surface = UsdShade.Shader.Define(stage, f"{path}/PreviewSurface")
-    surface.CreateIdAttr("UsdPreviewSurface")
-    surface.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(float(roughness))
-    surface.CreateInput("ior", Sdf.ValueTypeNames.Float).Set(float(ior))
-    surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(float(metallic))
-    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
-    if texture is None:
-        surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(tuple(diffuse))
-        return material
-    reader = UsdShade.Shader.Define(stage, f"{path}/StReader")
-    reader.CreateIdAttr("UsdPrimvarReader_float2")
-    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
-    st_source = reader.ConnectableAPI()
-    st_output = "result"
-    reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
-    if st_scale is not None:
-        transform = UsdShade.Shader.Define(stage, f"{path}/StTransform")
-        transform.CreateIdAttr("UsdTransform2d")
-        transform.CreateInput("in", Sdf.ValueTypeNames.Float2).ConnectToSource(st_source, "result")
-        transform.CreateInput("scale", Sdf.ValueTypeNames.Float2).Set(tuple(st_scale))
-        transform.CreateOutput("result", Sdf.ValueTypeNames.Float2)
-        st_source = transform.ConnectableAPI()
-    image = UsdShade.Shader.Define(stage, f"{path}/Albedo")
-    image.CreateIdAttr("UsdUVTexture")
-    image.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(f"./textures/{texture}"))
-    image.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("sRGB")
-    image.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set("repeat")
-    image.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("repeat")
-    image.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(st_source, st_output)
-    image.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
-    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
-        image.ConnectableAPI(), "rgb")
-    return material
-
-
 def _wall_frame(wall, along, height, width_half, depth_offset):
     """Map (u along the wall, v up, w into the room) to world, per wall."""
     w, d = ROOM["width_m"] / 2, ROOM["depth_m"] / 2
@@ -220,12 +175,19 @@ def asset_fit(name: str, size_mm, keep_size: bool = False) -> dict:
     note = (f"{name}: the asset is {aw:.0f} x {ah:.0f} mm, the documented canvas {cw:.0f} x "
             f"{ch:.0f} mm ({100 * difference[0]:+.1f} % / {100 * difference[1]:+.1f} %)")
     if not close:
-        note += (f"; hung at its measured size, centred" if keep_size else
+        note += ("; hung at its measured size, centred" if keep_size else
                  f"; scaled {scale:.4g}x to fit the frame (--keep-size hangs it as measured)")
     return {"scale": scale, "size_mm": (aw, ah), "difference": difference, "note": note}
 
 
-def _painting(stage, root, name, spec, looks, frame_material, asset=None):
+FRAME_SOURCES = {
+    "mordant_gilt": ("documented", "frames 'gilded with mordant' (1572 inventory, Borgia 2008)"),
+    "gilt": ("hypothetical", "no source describes this frame: a gilt moulding is assumed"),
+}
+"""Evidence of each kind of frame."""
+
+
+def _painting(stage, root, name, spec, looks, frames, asset=None):
     from pxr import Kind, Sdf, Usd, UsdGeom
 
     xform = UsdGeom.Xform.Define(stage, f"{root}/{name}")
@@ -233,6 +195,15 @@ def _painting(stage, root, name, spec, looks, frame_material, asset=None):
     Usd.ModelAPI(prim).SetKind(Kind.Tokens.component)
     prim.CreateAttribute("lightsim:title", Sdf.ValueTypeNames.String).Set(spec["title"])
     prim.CreateAttribute("lightsim:support", Sdf.ValueTypeNames.Token).Set(spec["support"])
+    prim.CreateAttribute("lightsim:size_mm", Sdf.ValueTypeNames.Float2).Set(
+        tuple(float(v) for v in spec["canvas_mm"]))
+    prim.CreateAttribute("lightsim:sizeEvidence", Sdf.ValueTypeNames.Token).Set(spec["size"])
+    prim.CreateAttribute("lightsim:sizeSource", Sdf.ValueTypeNames.String).Set(
+        spec["size_source"])
+    prim.CreateAttribute("lightsim:placementEvidence", Sdf.ValueTypeNames.Token).Set(
+        "hypothetical")
+    mark(prim, "documented", "in the camerino in 1572 (inventory, Borgia 2008); "
+         + PLACEMENT_SOURCE)
     cw, ch = (v / 1000.0 for v in spec["canvas_mm"])
     fw, fh = (v / 1000.0 for v in spec["frame_mm"])
     at = _wall_frame(spec["wall"], spec["along_m"], 0, 0, 0.0)
@@ -252,16 +223,23 @@ def _painting(stage, root, name, spec, looks, frame_material, asset=None):
             tuple(float(v) for v in asset["size_mm"]))
         prim.CreateAttribute("lightsim:asset_scale", Sdf.ValueTypeNames.Float).Set(
             float(asset["scale"]))
+        mark(canvas, "documented", "measured: a captured painting asset")
     else:
         paint = _material(stage, f"{looks}/{name}Paint", texture=spec["texture"], roughness=0.35,
                           ior=IOR_BY_SUPPORT[spec["support"]])
-        _quad(stage, f"{root}/{name}/Canvas",
-              [at(-cw / 2, y0 - ch / 2, 0.03), at(cw / 2, y0 - ch / 2, 0.03),
-               at(cw / 2, y0 + ch / 2, 0.03), at(-cw / 2, y0 + ch / 2, 0.03)],
-              st=[(0, 0), (1, 0), (1, 1), (0, 1)], material=paint)
-    UsdGeom.Xform.Define(stage, f"{root}/{name}/Frame")
+        mark(paint, "hypothetical", "a placeholder image under a varnish of the support's "
+             "index (1.55 oil on wood, 1.45 oil on canvas)")
+        canvas = _quad(stage, f"{root}/{name}/Canvas",
+                       [at(-cw / 2, y0 - ch / 2, 0.03), at(cw / 2, y0 - ch / 2, 0.03),
+                        at(cw / 2, y0 + ch / 2, 0.03), at(-cw / 2, y0 + ch / 2, 0.03)],
+                       st=[(0, 0), (1, 0), (1, 1), (0, 1)], material=paint)
+        canvas.GetPrim().CreateAttribute("lightsim:placeholder", Sdf.ValueTypeNames.Bool).Set(True)
+        mark(canvas, spec["size"], f"a placeholder until a captured asset replaces it; size: "
+             f"{spec['size_source']}")
+    frame = UsdGeom.Xform.Define(stage, f"{root}/{name}/Frame")
+    mark(frame, *FRAME_SOURCES[spec["frame"]])
     border_w, border_h = (fw - cw) / 2, (fh - ch) / 2
-    depth = 0.06
+    depth = min(0.06, border_w)
     for part, (u, v, su, sv) in {
         "Top": (0.0, y0 + ch / 2 + border_h / 2, fw, border_h),
         "Bottom": (0.0, y0 - ch / 2 - border_h / 2, fw, border_h),
@@ -270,7 +248,8 @@ def _painting(stage, root, name, spec, looks, frame_material, asset=None):
     }.items():
         centre = at(u, v, depth / 2)
         size_x, size_z = (su, depth) if spec["wall"] in ("north", "south") else (depth, su)
-        _box(stage, f"{root}/{name}/Frame/{part}", centre, (size_x, sv, size_z), frame_material)
+        _box(stage, f"{root}/{name}/Frame/{part}", centre, (size_x, sv, size_z),
+             frames[spec["frame"]])
 
 
 def _candle(stage, path, base, looks_wax, looks_brass, stick_height=0.25):
@@ -307,6 +286,7 @@ def _sky(stage, source, **attributes):
         entry = replace(entry, illuminance_lx=attributes["illuminance_lx"])
     author_usdlux_values(dome, entry)
     prim.CreateAttribute("abacus:north", Sdf.ValueTypeNames.Float3).Set((0.0, 0.0, -1.0))
+    mark(prim, *LIGHT_SOURCES[source])
     for key, value in attributes.items():
         kind = Sdf.ValueTypeNames.Float if isinstance(value, float) else Sdf.ValueTypeNames.String
         prim.CreateAttribute(f"abacus:{key}", kind).Set(value)
@@ -323,14 +303,40 @@ def _overcast(stage, props):
     _sky(stage, "daylight/overcast", illuminance_lx=10000.0)
 
 
+LIGHT_SOURCES = {
+    "daylight/sun-sky": ("documented", "the sun's place over Tivoli on the date (Meeus 1998) "
+                         "and a clear sky (Hosek-Wilkie, turbidity 3); the date is a choice"),
+    "daylight/overcast": ("hypothetical", "a CIE overcast sky of 10 klx: the weather is a "
+                          "choice"),
+    "candle/beeswax": ("hypothetical", "the paintings were shown at night by candlelight "
+                       "(reference reconstruction); the candles' number, places and holders "
+                       "are assumed"),
+    "torch/beeswax": ("hypothetical", "white (wax) torches showed the paintings at night "
+                      "(reference reconstruction); their brackets' places are assumed"),
+    "lamp/olive-oil": ("hypothetical", "olive-oil lamps of the period; their use in the "
+                       "camerino is assumed"),
+    "led/museum-spot-3000k": ("hypothetical", "a present-day museum installation, for "
+                              "comparison: not the room's"),
+}
+"""Evidence of each light group, by abacus entry."""
+
+
 def _candles(stage, props):
+    from pxr import UsdGeom
+
     d = ROOM["depth_m"] / 2
     for i, x in enumerate((-0.75, -0.3, 0.3, 0.75)):
         _candle(stage, f"/Camerino/Lights/Candle{i}", (x, 0.9, -d + 0.3), props["wax"],
                 props["brass"])
     for i, x in enumerate((-1.0, 1.0)):
-        _candle(stage, f"/Camerino/Lights/Sconce{i}", (x, 1.55, -d + 0.12), props["wax"],
-                props["brass"], stick_height=0.1)
+        path = f"/Camerino/Lights/Sconce{i}"
+        _candle(stage, path, (x, 1.55, -d + 0.12), props["wax"], props["brass"],
+                stick_height=0.1)
+        # the sconce's arm, from the wall to the candlestick
+        _box(stage, f"{path}/Arm", (x, 1.54, -d + 0.06), (0.03, 0.03, 0.12), props["brass"])
+    for prim in stage.GetPrimAtPath("/Camerino/Lights").GetChildren():
+        if prim.IsA(UsdGeom.Xform):
+            mark(prim, *LIGHT_SOURCES["candle/beeswax"])
 
 
 def _torches(stage, props):
@@ -345,7 +351,11 @@ def _torches(stage, props):
         base = f"/Camerino/Lights/Torch{i}"
         UsdGeom.Xform.Define(stage, base)
         _box(stage, f"{base}/Shaft", (x, 1.6, -d + 1.2), (0.05, 0.6, 0.05), props["wax"])
+        wall_x = -w if x < 0 else w              # the bracket: a ring on an arm from the wall
+        _box(stage, f"{base}/Bracket", ((x + wall_x) / 2, 1.5, -d + 1.2),
+             (abs(x - wall_x) + 0.03, 0.03, 0.03), props["brass"])
         author_light(stage, f"{base}/Flame", abacus.get("torch/beeswax"), (x, 1.9, -d + 1.2))
+        mark(stage.GetPrimAtPath(base), *LIGHT_SOURCES["torch/beeswax"])
 
 
 def _oil_lamps(stage, props):
@@ -362,6 +372,7 @@ def _oil_lamps(stage, props):
         _box(stage, f"{base}/Body", (x, 0.93, -d + 0.3), (0.12, 0.06, 0.07), props["brass"])
         author_light(stage, f"{base}/Flame", abacus.get("lamp/olive-oil"),
                      (x + 0.07, 0.96, -d + 0.3))
+        mark(stage.GetPrimAtPath(base), *LIGHT_SOURCES["lamp/olive-oil"])
 
 
 def _museum(stage, props):
@@ -380,6 +391,7 @@ def _museum(stage, props):
         light.CreateTreatAsPointAttr(True)
         UsdLux.ShapingAPI.Apply(prim).CreateShapingConeAngleAttr(18.0)
         _aim(light, position, target)
+        mark(prim, *LIGHT_SOURCES["led/museum-spot-3000k"])
 
 
 def _aim(xformable, position, target):
@@ -406,14 +418,29 @@ def _cameras() -> dict:
         "Visitor": ((0.0, eye, -d + dist), (0.0, centre - 0.2, -d), 24.0),
         "Room": ((-w + 0.4, eye, d - 0.4), (0.9, 0.9, -1.4), 18.0),
         "PaintingDetail": ((0.0, centre, -d + 1.8), (0.0, centre, -d), 50.0),
+        **{f"View{name}": _painting_view(name) for name in PAINTINGS},
     }
+
+
+def _painting_view(name: str) -> tuple:
+    """A visitor at eye height in front of painting ``name``, at its viewing distance
+    (:func:`scenes.paintings.viewing_distance_m`), the frame filling 60 % of the picture's
+    height (or width)."""
+    spec = PAINTINGS[name]
+    at = _wall_frame(spec["wall"], spec["along_m"], 0, 0, 0.0)
+    distance = viewing_distance_m(name)
+    fw, fh = (v / 1000.0 for v in spec["frame_mm"])
+    focal = 0.6 * distance / max(fh / 24.0, fw / 36.0)
+    return (at(0.0, ROOM["eye_height_m"], distance), at(0.0, spec["centre_height_m"], 0.0),
+            round(focal, 1))
 
 
 CAMERAS = _cameras()
 """Camera name -> (position, target, focal length mm; 36 x 24 mm aperture). ``Visitor`` faces
 the portrait from 3 m; ``Room`` stands in the south-west corner and sees the portrait, the
 east window and the sun it lets onto the floor on a June morning, the candles on the credenza
-and both torches of the torch variant; ``PaintingDetail`` frames the portrait."""
+and both torches of the torch variant; ``PaintingDetail`` frames the portrait; ``View<name>``
+stands before each painting at its viewing distance."""
 
 DAY = {"date": "1572-06-15", "calendar": "julian"}
 """The day of the daylight hypotheses (Julian calendar, as the sources give it)."""
@@ -429,6 +456,41 @@ LIGHTING = {
     "museum_led": (_museum, "closed"),
 }
 """Lighting hypotheses: variant name -> (builder of the light prims, shutters variant)."""
+
+
+PLASTER_ALBEDO = (0.70, 0.64, 0.55)
+"""Linear Rec.709 albedo of the lime plaster (assumed)."""
+
+WALLS = {
+    "corami": ("documented", "the walls were hung with strips of gilded leather (corami): "
+               "silver leaf under a yellow varnish, embossed (reference reconstruction); the "
+               "varnish's colour, the pattern and the 0.6 m panels are assumed"),
+    "plaster": ("hypothetical", "bare lime plaster, the room without its leather (for "
+                "comparison)"),
+}
+"""The ``walls`` variant set on ``/Camerino/Looks/Walls``: variant -> evidence, source."""
+
+
+def _walls_material(stage, path):
+    """The walls' material, a variant set ``walls`` (see :data:`WALLS`), corami selected."""
+    from pxr import UsdShade
+
+    from scenes.textures import CORAMI_PANEL_M
+
+    material = UsdShade.Material.Define(stage, path)
+    variants = material.GetPrim().GetVariantSets().AddVariantSet("walls")
+    for name, (level, source) in WALLS.items():
+        variants.AddVariant(name)
+        variants.SetVariantSelection(name)
+        with variants.GetVariantEditContext():
+            if name == "corami":
+                layered_metal(stage, path, "corami", normal_texture="corami_normal.png",
+                              st_scale=(1 / CORAMI_PANEL_M, 1 / CORAMI_PANEL_M))
+            else:
+                _material(stage, path, diffuse=PLASTER_ALBEDO, roughness=0.9, ior=1.0)
+            mark(material, level, source)
+    variants.SetVariantSelection("corami")
+    return material
 
 
 def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = None,
@@ -483,41 +545,55 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
     Usd.ModelAPI(root.GetPrim()).SetKind(Kind.Tokens.assembly)
     looks = "/Camerino/Looks"
     UsdGeom.Scope.Define(stage, looks)
-    plaster = _material(stage, f"{looks}/Plaster", diffuse=(0.70, 0.64, 0.55), roughness=0.9,
+    plaster = _material(stage, f"{looks}/Plaster", diffuse=PLASTER_ALBEDO, roughness=0.9,
                         ior=1.0)
+    mark(plaster, "hypothetical", "lime plaster of an assumed colour (window reveals)")
+    walls = _walls_material(stage, f"{looks}/Walls")
     # Unglazed terracotta is matte: Lambertian (ior 1) rather than a rough dielectric coat,
     # whose Mitsuba model loses a third of the energy at this roughness (lightsim selftest).
     terracotta = _material(stage, f"{looks}/Terracotta", texture="terracotta.png",
                            roughness=0.9, ior=1.0, st_scale=(1 / 1.2, 1 / 1.2))
+    mark(terracotta, "analogous", "terracotta tiles, as the floors elsewhere in the villa; "
+         "colour assumed")
     wood = _material(stage, f"{looks}/Wood", texture="wood.png", roughness=0.5, ior=1.5)
-    gilt = _material(stage, f"{looks}/Gilt", diffuse=(0.80, 0.60, 0.25), roughness=0.4,
-                     metallic=1.0)
+    mark(wood, "analogous", "varnished wood, as the villa's coffered ceilings and doors")
+    frames = {name: layered_metal(stage, f"{looks}/{name.title().replace('_', '')}", name)
+              for name in ("gilt", "mordant_gilt")}
+    mark(frames["gilt"], "hypothetical", "burnished water gilding: gold leaf (Au), GGX "
+         "roughness 0.3 assumed")
+    mark(frames["mordant_gilt"], "documented", "gilding 'with mordant' (1572 inventory): gold "
+         "leaf (Au) on an oil mordant, unburnished (GGX roughness 0.45 assumed)")
     wax = _material(stage, f"{looks}/Beeswax", diffuse=(0.80, 0.65, 0.35), roughness=0.6, ior=1.44)
+    mark(wax, "hypothetical", "beeswax of an assumed colour")
     brass = _material(stage, f"{looks}/Brass", diffuse=(0.75, 0.55, 0.25), roughness=0.3,
                       metallic=1.0)
+    mark(brass, "hypothetical", "brass holders, an assumed alloy colour")
     # The garden beyond the east window: grass and gravel, the CIE's usual ground reflectance.
     ground = _material(stage, f"{looks}/Garden", diffuse=(0.20, 0.22, 0.14), roughness=1.0,
                        ior=1.0)
+    mark(ground, "hypothetical", "grass and gravel of the CIE's usual ground reflectance")
 
     w, d, h = ROOM["width_m"] / 2, ROOM["depth_m"] / 2, ROOM["height_m"]
     arch = "/Camerino/Architecture"
-    UsdGeom.Xform.Define(stage, arch)
+    mark(UsdGeom.Xform.Define(stage, arch), "hypothetical",
+         "a parametric room of plausible size; the surveyed plan is future work")
     _quad(stage, f"{arch}/Floor", [(-w, 0, d), (w, 0, d), (w, 0, -d), (-w, 0, -d)],
           st=[(0, 0), (2 * w, 0), (2 * w, 2 * d), (0, 2 * d)], material=terracotta)
     _quad(stage, f"{arch}/Ceiling", [(-w, h, -d), (w, h, -d), (w, h, d), (-w, h, d)],
           st=[(0, 0), (1, 0), (1, 1), (0, 1)], material=wood)
+    # The walls' st is metres along the wall (left to right, seen from the room) and up.
     _quad(stage, f"{arch}/NorthWall", [(-w, 0, -d), (w, 0, -d), (w, h, -d), (-w, h, -d)],
-          material=plaster)
+          st=[(0, 0), (2 * w, 0), (2 * w, h), (0, h)], material=walls)
     _quad(stage, f"{arch}/SouthWall", [(w, 0, d), (-w, 0, d), (-w, h, d), (w, h, d)],
-          material=plaster)
+          st=[(0, 0), (2 * w, 0), (2 * w, h), (0, h)], material=walls)
     _quad(stage, f"{arch}/WestWall", [(-w, 0, d), (-w, 0, -d), (-w, h, -d), (-w, h, d)],
-          material=plaster)
+          st=[(0, 0), (2 * d, 0), (2 * d, h), (0, h)], material=walls)
     # East wall around the window opening (z in [-0.5, 0.5], y in [1.0, 2.6]).
     z0, z1, y0, y1 = -0.5, 0.5, 1.0, 2.6
     for part, (za, zb, ya, yb) in {"Below": (-d, d, 0, y0), "Above": (-d, d, y1, h),
                                    "North": (-d, z0, y0, y1), "South": (z1, d, y0, y1)}.items():
         _quad(stage, f"{arch}/EastWall{part}", [(w, ya, za), (w, ya, zb), (w, yb, zb), (w, yb, za)],
-              material=plaster)
+              st=[(za + d, ya), (zb + d, ya), (zb + d, yb), (za + d, yb)], material=walls)
     reveal = 0.45  # wall thickness at the window
     _box(stage, f"{arch}/WindowSill", (w + reveal / 2, y0 - 0.02, 0.0), (reveal, 0.04, z1 - z0),
          plaster)
@@ -527,12 +603,18 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
     _box(stage, f"{arch}/WindowLintel", (w + reveal / 2, y1 + 0.02, 0.0), (reveal, 0.04, z1 - z0),
          plaster)
     # Coffered ceiling: beams every 1.15 m east-west, every 1.3 m north-south.
-    UsdGeom.Xform.Define(stage, f"{arch}/CeilingBeams")
+    beams = UsdGeom.Xform.Define(stage, f"{arch}/CeilingBeams")
     for i, x in enumerate([-w + 1.15 * k for k in range(1, 4)]):
         _box(stage, f"{arch}/CeilingBeams/NorthSouth{i}", (x, h - 0.1, 0.0), (0.16, 0.2, 2 * d), wood)
     for i, z in enumerate([-d + 1.3 * k for k in range(1, 4)]):
         _box(stage, f"{arch}/CeilingBeams/EastWest{i}", (0.0, h - 0.1, z), (2 * w, 0.2, 0.16), wood)
-    _box(stage, f"{arch}/Door", (-w + 0.03, 1.15, 1.1), (0.06, 2.3, 1.0), wood)
+    for prim in (beams, stage.GetPrimAtPath(f"{arch}/Ceiling")):
+        mark(prim, "analogous", "a coffered wooden ceiling, as elsewhere in the villa; its "
+             "spacing assumed")
+    door = _box(stage, f"{arch}/Door", (-w + 0.03, 1.15, 1.1), (0.06, 2.3, 1.0), wood)
+    mark(door, "analogous", "a wooden door of the villa's apartments; size and place assumed")
+    mark(stage.GetPrimAtPath(f"{arch}/Floor"), "analogous", "a floor of 30 cm terracotta tiles, "
+         "as elsewhere in the villa")
     # Outside, the ground seen through the window (and lighting the room from below).
     x0, x1, far = w + reveal, w + 1e4, 1e4  # to the horizon, near enough
     _quad(stage, f"{arch}/Garden", [(x0, 0, -far), (x0, 0, far), (x1, 0, far), (x1, 0, -far)],
@@ -541,6 +623,8 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
 
     # Window with shutters hinged outside the reveal.
     window = UsdGeom.Xform.Define(stage, "/Camerino/Window")
+    mark(window, "analogous", "a window with two outward shutters, after those elsewhere in "
+         "the villa; its size and place are assumed")
     # The opening at the reveal's outer face, for renderers that sample daylight through it;
     # light enters along its local -Z (west), so its +Z faces out (east).
     portal = UsdLux.PortalLight.Define(stage, "/Camerino/Window/Portal")
@@ -572,7 +656,7 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
     paintings = "/Camerino/Paintings"
     UsdGeom.Xform.Define(stage, paintings)
     for name, spec in PAINTINGS.items():
-        _painting(stage, paintings, name, spec, looks, gilt, fits.get(name))
+        _painting(stage, paintings, name, spec, looks, frames, fits.get(name))
 
     cameras = "/Camerino/Cameras"
     UsdGeom.Scope.Define(stage, cameras)

@@ -3,6 +3,8 @@
 ``UsdUtils.ComplianceChecker`` is gone from usd-core 26.11: its rules now live in the
 ``UsdValidation`` framework (``usdchecker`` runs the same validators). Every registered validator
 is run on the composed stage, variants included (each variant of each set is selected in turn).
+A scene that grades its elements by evidence (:mod:`scenes.evidence`) is also checked for
+gprims, materials and lights without a level, which are warnings.
 """
 
 from __future__ import annotations
@@ -15,7 +17,12 @@ __all__ = ["check_compliance"]
 def _run(stage, context):
     from pxr import UsdValidation
 
+    from scenes.evidence import ATTRIBUTE, evidence_gaps
+
     errors, warnings = [], []
+    if any(prim.HasAttribute(ATTRIBUTE) for prim in stage.Traverse()):
+        warnings += [f"EvidenceLevel: no {ATTRIBUTE} on it or an ancestor ({path})"
+                     for path in evidence_gaps(stage)]
     for issue in context.Validate(stage):
         sites = ", ".join(str(s.GetPrim().GetPath()) for s in issue.GetSites()
                           if s.GetPrim()) or "stage"

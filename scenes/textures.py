@@ -1,9 +1,10 @@
 """Procedural placeholder textures of the camerino (deterministic: fixed seeds, plain PNG).
 
 They stand in for measured materials until the capture pipeline delivers painting assets, and
-the three paintings say so: "PLACEHOLDER" across the top. Values
-are sRGB-encoded 8-bit albedo; the darkest and brightest stay within 0.03-0.85 linear albedo,
-the range of real paints and building materials.
+the paintings say so: "PLACEHOLDER" across the top. Values are sRGB-encoded 8-bit albedo; the
+darkest and brightest stay within 0.03-0.85 linear albedo, the range of real paints and
+building materials. ``corami_normal.png`` is not a colour: it is the tangent-space normal map
+of the embossed leather (:func:`_corami_normal`), 8-bit ``(n + 1) / 2``.
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["TEXTURES", "write_textures"]
+__all__ = ["TEXTURES", "NORMAL_MAPS", "CORAMI_PANEL_M", "CORAMI_RELIEF_MM", "write_textures"]
 
 
 def _ellipse(h, w, cy, cx, ry, rx):
@@ -78,18 +79,6 @@ def _alfonso(rng):
     return _label(img)
 
 
-def _landscape(rng):
-    h, w = 256, 320
-    img = np.empty((h, w, 3))
-    t = np.linspace(0, 1, h)[:, None, None]
-    img[:] = (1 - t) * np.array([0.35, 0.50, 0.70]) + t * np.array([0.25, 0.30, 0.20])
-    img[int(h * 0.55):] = (0.22, 0.28, 0.12)
-    img += _noise(rng, h, w, 12, 0.05)
-    img[_ellipse(h, w, 180, 110, 50, 22)] = (0.62, 0.42, 0.32)
-    img[_ellipse(h, w, 185, 220, 48, 24)] = (0.55, 0.10, 0.08)
-    return _label(img)
-
-
 def _madonna(rng):
     h, w = 320, 256
     img = np.empty((h, w, 3))
@@ -99,6 +88,68 @@ def _madonna(rng):
     img[_ellipse(h, w, 210, 128, 70, 40)] = (0.55, 0.08, 0.07)
     img[_ellipse(h, w, 95, 128, 30, 24)] = (0.66, 0.48, 0.38)
     return _label(img)
+
+
+def _half_length(ground, dress, sleeve, hair):
+    """A half-length sitter on a plain ground, 4:5 (Palma's women, a court portrait)."""
+    def paint(rng):
+        h, w = 320, 256
+        img = np.empty((h, w, 3))
+        img[:] = ground
+        img += _noise(rng, h, w, 18, 0.03)
+        img[_ellipse(h, w, 320, 128, 150, 120)] = dress
+        img[_ellipse(h, w, 250, 50, 60, 30)] = sleeve
+        img[_ellipse(h, w, 90, 128, 52, 42)] = hair
+        img[_ellipse(h, w, 110, 128, 38, 29)] = (0.66, 0.47, 0.37)
+        img[_ellipse(h, w, 185, 128, 28, 44)] = (0.70, 0.55, 0.45)
+        return _label(img)
+    return paint
+
+
+def _figures(ground, architecture, colours):
+    """A crowd of small figures before an architecture (a history panel), 33:40."""
+    def paint(rng):
+        h, w = 320, 264
+        img = np.empty((h, w, 3))
+        img[:] = ground
+        img[:140] = architecture
+        img += _noise(rng, h, w, 10, 0.04)
+        for k in range(18):
+            cy, cx = rng.uniform(150, 300), rng.uniform(20, w - 20)
+            img[_ellipse(h, w, cy, cx, 30, 10)] = colours[k % len(colours)]
+            img[_ellipse(h, w, cy - 34, cx, 7, 6)] = (0.62, 0.44, 0.34)
+        return _label(img)
+    return paint
+
+
+CORAMI_PANEL_M = 0.6
+"""Side of one leather panel of the corami (the normal map's repeat), metres."""
+
+CORAMI_RELIEF_MM = 0.8
+"""Depth of the embossing (hypothetical: punched and moulded leather of the period)."""
+
+
+def _corami_normal(rng, n=512):
+    """Tangent-space normals of one embossed leather panel, (n, n, 3) in [0, 1]: a lozenge
+    lattice of raised bands with a six-petalled rosette in each lozenge, and the sewn seam
+    along the panel's edges as a groove. Heights in mm over a ``CORAMI_PANEL_M`` square."""
+    pitch_mm = CORAMI_PANEL_M * 1000.0 / n
+    y, x = (np.mgrid[0:n, 0:n] + 0.5) / n                       # panel coordinates in [0, 1)
+    a, b = 3.0 * (x + y), 3.0 * (x - y)                          # the lozenge lattice
+    distance = np.minimum(np.minimum(a % 1, 1 - a % 1), np.minimum(b % 1, 1 - b % 1))
+    band = np.exp(-(distance / 0.03) ** 2)
+    u, v = (a % 1) - 0.5, (b % 1) - 0.5                          # within a lozenge
+    r, theta = np.hypot(u, v), np.arctan2(v, u)
+    petals = np.clip(np.cos(3 * theta), 0, None) ** 0.5 + np.clip(-np.cos(3 * theta), 0, None) ** 0.5
+    rosette = np.exp(-(r / (0.16 + 0.12 * petals)) ** 6) + 0.5 * np.exp(-(r / 0.05) ** 2)
+    edge = np.minimum(np.minimum(x, 1 - x), np.minimum(y, 1 - y)) * n
+    seam = -1.0 * np.exp(-(edge / 2.5) ** 2)
+    height = CORAMI_RELIEF_MM * (0.8 * band + rosette + seam)
+    height += 0.02 * _noise(rng, n, n, 8, 1.0)[..., 0]           # the leather's grain
+    gy, gx = np.gradient(height, pitch_mm)
+    normal = np.stack([-gx, gy, np.ones_like(gx)], -1)           # rows run down, v up
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    return (normal + 1.0) / 2.0
 
 
 def _terracotta(rng):
@@ -130,12 +181,26 @@ def _wood(rng):
 
 TEXTURES = {
     "alfonso_placeholder.png": (_alfonso, 1),
-    "landscape_placeholder.png": (_landscape, 2),
     "madonna_placeholder.png": (_madonna, 3),
+    "bella_placeholder.png": (_half_length((0.10, 0.09, 0.08), (0.45, 0.06, 0.05),
+                                           (0.08, 0.12, 0.45), (0.55, 0.40, 0.18)), 6),
+    "schiava_placeholder.png": (_half_length((0.12, 0.14, 0.10), (0.30, 0.22, 0.10),
+                                             (0.70, 0.66, 0.58), (0.40, 0.28, 0.12)), 7),
+    "henry_placeholder.png": (_half_length((0.10, 0.22, 0.12), (0.04, 0.04, 0.04),
+                                           (0.60, 0.58, 0.55), (0.12, 0.08, 0.05)), 8),
+    "history_placeholder.png": (_figures((0.35, 0.30, 0.22), (0.55, 0.50, 0.42),
+                                         [(0.50, 0.08, 0.06), (0.10, 0.15, 0.45),
+                                          (0.55, 0.45, 0.15), (0.20, 0.30, 0.15)]), 9),
+    "temple_placeholder.png": (_figures((0.30, 0.24, 0.16), (0.40, 0.33, 0.22),
+                                        [(0.10, 0.12, 0.40), (0.60, 0.50, 0.20),
+                                         (0.45, 0.07, 0.06)]), 10),
     "terracotta.png": (_terracotta, 4),
     "wood.png": (_wood, 5),
 }
 """File name -> (generator of linear albedo (H, W, 3), seed)."""
+
+NORMAL_MAPS = {"corami_normal.png": (_corami_normal, 11)}
+"""File name -> (generator of tangent-space normals encoded in [0, 1], (H, W, 3), seed)."""
 
 
 def _encode(linear):
@@ -152,8 +217,11 @@ def write_textures(folder: Path) -> dict[str, Path]:
 
     folder.mkdir(parents=True, exist_ok=True)
     paths = {}
-    for name, (generator, seed) in TEXTURES.items():
-        pixels = _encode(generator(np.random.default_rng(seed)))
+    maps = {name: (generator, seed, _encode) for name, (generator, seed) in TEXTURES.items()}
+    maps.update({name: (generator, seed, lambda v: np.round(v * 255).astype(np.uint8))
+                 for name, (generator, seed) in NORMAL_MAPS.items()})
+    for name, (generator, seed, encode) in maps.items():
+        pixels = encode(generator(np.random.default_rng(seed)))
         path = folder / name
         with atomic_path(path) as tmp:
             Image.fromarray(pixels, "RGB").save(tmp, format="PNG", optimize=False)

@@ -19,6 +19,7 @@ CAMERA = "/Camerino/Cameras/Visitor"
 SIZE = (320, 180)
 HYPOTHESES = ["museum_led", "night_candles", "day"]
 BAKE = {"spp": 16, "edge_m": 0.4}      # coarser than lightsim view's default, for time
+ROOM = {"walls": "plaster"}   # the viewer has no metals: the room without its gilded leather
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +28,7 @@ def viewer(tmp_path_factory):
 
     out = tmp_path_factory.mktemp("viewer")
     result = write_viewer(CAMERINO, out, camera=CAMERA, size=SIZE, bake=BAKE,
-                          hypotheses=HYPOTHESES)
+                          hypotheses=HYPOTHESES, variants=ROOM)
     return out, result
 
 
@@ -148,7 +149,7 @@ def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
         radiance = _radiance(browser, baked=False)[..., :3]
     finally:
         browser.quit()
-    info = open_stage(CAMERINO, {"lighting": "museum_led"})
+    info = open_stage(CAMERINO, {"lighting": "museum_led", **ROOM})
     translation = translate_stage(info, CAMERA)
     gbuffer = render_gbuffer(info, translation, *SIZE)
     lights = scene_point_lights(info)
@@ -165,7 +166,7 @@ def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
     lit = flat & np.isfinite(truth) & (truth > 0.05 * np.nanmax(truth))
     from lightsim.view.export import export_view
 
-    for spot in export_view(CAMERINO, {"lighting": "museum_led"}, CAMERA).lights:
+    for spot in export_view(CAMERINO, {"lighting": "museum_led", **ROOM}, CAMERA).lights:
         towards = np.nan_to_num(gbuffer.position) - np.asarray(spot["position"])
         towards /= np.maximum(np.linalg.norm(towards, axis=2, keepdims=True), 1e-9)
         lit &= np.arccos(np.clip(towards @ np.asarray(spot["axis"]), -1, 1)) \
@@ -231,8 +232,9 @@ def test_the_viewers_rod_signal_is_the_path_tracers(viewer, tmp_path, hypothesis
         radiance = _radiance(browser, baked=False)
     finally:
         browser.quit()
-    channels, _ = render_channels(CAMERINO, {"lighting": hypothesis}, CAMERA, RenderSettings(
-        spp=32, pass_spp=32, resolution=SIZE, max_depth=2))
+    channels, _ = render_channels(CAMERINO, {"lighting": hypothesis, **ROOM}, CAMERA,
+                                  RenderSettings(spp=32, pass_spp=32, resolution=SIZE,
+                                                 max_depth=2))
     ours_y = radiance[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
     truth_y, truth_s = channels[..., 1].astype(float), channels[..., 3].astype(float)
     lit = (ours_y > 0.02 * np.percentile(ours_y, 99)) & (truth_y > 0) & np.isfinite(truth_s)
@@ -256,7 +258,7 @@ def test_the_validation_loop_measures_what_the_bake_brings(viewer, tmp_path):
         [exr] = snapshot_viewer(out, tmp_path / f"snap_{baked}", ["night_candles"], baked)
         assert exr.with_suffix(".png").is_file()
         report = validate_scene(CAMERINO, str(exr), tmp_path / f"validation_{baked}",
-                                {"lighting": "night_candles"}, CAMERA,
+                                {"lighting": "night_candles", **ROOM}, CAMERA,
                                 ValidationSettings(spp=16, resolution=SIZE),
                                 truths_from=tmp_path / "validation_True")
         figures[baked] = report["ground_truths"]

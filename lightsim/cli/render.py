@@ -112,13 +112,19 @@ def _flicker(args) -> int:
 def _view(args) -> int:
     from lightsim.view.viewer import write_viewer
 
+    from lightsim.usd.stage import parse_variant_selections
+
     bake = None if args.bake_spp == 0 else {"spp": args.bake_spp, "progress": True}
     result = write_viewer(args.scene, args.out, camera=args.camera,
                           variant_set=args.variant_set, size=args.canvas_size,
-                          force=args.force, bake=bake, hypotheses=args.hypothesis)
+                          force=args.force, bake=bake, hypotheses=args.hypothesis,
+                          variants=parse_variant_selections(args.variant))
     print(f"{result['out']}/index.html: {', '.join(result['hypotheses'])}")
     for name, why in result["missing"].items():
         print(f"not in the viewer: {name} ({why})", file=sys.stderr)
+    if result["diffuse"]:
+        print(f"shaded as diffuse (the viewer has no metals yet): {', '.join(result['diffuse'])}",
+              file=sys.stderr)
     if args.snapshot:
         from lightsim.view.snapshot import snapshot_viewer
 
@@ -201,6 +207,9 @@ def add_commands(commands) -> None:
                       help="canvas size (1280x720)")
     view.add_argument("--hypothesis", action="append", metavar="NAME",
                       help="a variant to write, repeatable (default: every one)")
+    view.add_argument("--variant", action="append", metavar="SET=NAME",
+                      help="a selection of another variant set for every hypothesis, "
+                           "repeatable (e.g. walls=plaster)")
     view.add_argument("--bake-spp", type=count(0), default=BAKE_SPP, metavar="N",
                       help=f"rays per vertex of the light bake (bounced light, sky, sun; "
                            f"{BAKE_SPP}); 0: point lights alone, no daylight")

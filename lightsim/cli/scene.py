@@ -42,6 +42,16 @@ def _scene_check(args) -> int:
 
 
 
+def _scene_describe(args) -> int:
+    from lightsim.usd.evidence import describe_markdown
+    from lightsim.usd.stage import open_stage, parse_variant_selections
+
+    with input_errors():
+        info = open_stage(args.scene, parse_variant_selections(args.variant))
+    print(describe_markdown(info.stage), end="")
+    return 0
+
+
 def add_commands(commands) -> None:
     scene = commands.add_parser("scene", help="bundled scenes").add_subparsers(
         dest="scene_command", required=True)
@@ -56,7 +66,14 @@ def add_commands(commands) -> None:
     build.add_argument("--force", action="store_true",
                        help="replace an existing .usda (the bundled scene included)")
     build.set_defaults(func=_scene_build)
-    check = scene.add_parser("check", help="UsdUtils.ComplianceChecker on a scene")
+    check = scene.add_parser("check", help="USD validation (UsdValidation) and evidence "
+                             "levels of a scene")
     check.add_argument("scene")
     check.set_defaults(func=_scene_check)
+    describe = scene.add_parser("describe", help="the scene's paintings and the evidence of "
+                                "its elements, as Markdown tables")
+    describe.add_argument("scene")
+    describe.add_argument("--variant", action="append", metavar="SET=NAME",
+                          help="variant selection, repeatable (e.g. lighting=night_candles)")
+    describe.set_defaults(func=_scene_describe)
 

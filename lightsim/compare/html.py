@@ -12,7 +12,8 @@ import base64
 import html
 from pathlib import Path
 
-__all__ = ["HYPOTHESIS_COLUMNS", "PAINTING_COLUMNS", "write_index_html"]
+__all__ = ["HYPOTHESIS_COLUMNS", "PAINTING_COLUMNS", "EVIDENCE_COLUMNS", "evidence_rows",
+           "write_index_html"]
 
 HYPOTHESIS_COLUMNS = {
     "hypothesis": "Hypothesis",
@@ -35,6 +36,32 @@ PAINTING_COLUMNS = {
     "illuminance_mean_lx": "Light falling on it (lux)",
 }
 
+EVIDENCE_COLUMNS = {
+    "level": "Evidence",
+    "kind": "Element",
+    "prim": "USD prim",
+    "source": "What it rests on",
+    "hypotheses": "In",
+}
+
+
+def evidence_rows(hypotheses) -> list[dict]:
+    """One row per element carrying a ``lightsim:evidence`` in any hypothesis's render JSON
+    (its ``evidence`` listing), with the hypotheses it is in ("all" when in every one)."""
+    rows: dict[str, dict] = {}
+    for h in hypotheses:
+        for row in h.record.get("evidence", []):
+            entry = rows.setdefault(row["prim"], {**row, "hypotheses": []})
+            entry["hypotheses"].append(h.label)
+    for entry in rows.values():
+        entry["hypotheses"] = ("all" if len(entry["hypotheses"]) == len(hypotheses)
+                               else ", ".join(entry["hypotheses"]))
+        if entry.get("kind") == "painting":
+            entry["source"] += f" (size {entry.get('size')}" + (
+                "; placeholder image)" if entry.get("placeholder") else ")")
+    return list(rows.values())
+
+
 _PAGE = """<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
 <title>lightsim: {title}</title>
@@ -52,7 +79,7 @@ figcaption {{ font-size: 0.9em; color: #aaa; }}
 table {{ border-collapse: collapse; margin-top: 1em; }}
 td, th {{ border: 1px solid #444; padding: 0.25em 0.6em; text-align: right; }}
 th {{ background: #222; font-weight: normal; }}
-td:first-child, th:first-child {{ text-align: left; }}
+td:first-child, th:first-child, td.text {{ text-align: left; }}
 label {{ margin-right: 1em; }}
 .note {{ color: #aaa; font-size: 0.95em; }}
 </style></head>
@@ -80,6 +107,12 @@ than 20 everywhere and say nothing.</p>
 {hypotheses_table}
 <h2>Paintings</h2>
 {paintings_table}
+<h2>What is known of the room</h2>
+<p class="note">Every element of the scene carries the evidence behind it:
+<b>documented</b> (stated by a source or measured), <b>analogous</b> (taken from a similar element
+elsewhere in Villa d'Este), <b>hypothetical</b> (assumed where no source speaks). A study can
+swap a hypothetical element for another (a variant set, an abacus entry).</p>
+{evidence_table}
 <h2>Maps</h2>
 <p class="note">Per hypothesis: what a visitor sees; luminance in cd/m² (logarithmic false
 colour); the light falling on the paintings in lux; the histogram of luminance; and, under the
@@ -120,7 +153,8 @@ def _table(rows: list[dict], columns: dict) -> str:
             value = row.get(key)
             text = f"{value:.4g}" if isinstance(value, float) else ("—" if value is None
                                                                    else str(value))
-            cells.append(f"<td>{html.escape(text)}</td>")
+            kind = "" if isinstance(value, (int, float)) else ' class="text"'
+            cells.append(f"<td{kind}>{html.escape(text)}</td>")
         body.append("<tr>" + "".join(cells) + "</tr>")
     return f"<table><tr>{head}</tr>{''.join(body)}</table>"
 
@@ -164,6 +198,7 @@ def write_index_html(path: Path, hypotheses, perceived, summary: dict,
         groups=" or ".join(sorted({row["group"] for row in summary["hypotheses"]})),
         hypotheses_table=_table(summary["hypotheses"], HYPOTHESIS_COLUMNS),
         paintings_table=_table(summary["paintings"], PAINTING_COLUMNS),
+        evidence_table=_table(evidence_rows(hypotheses), EVIDENCE_COLUMNS),
         sheet=_data_uri(sheet_png), sheet_width=sheet_width, sheet_height=sheet_height,
     )
     return write_text_atomic(path, page)

@@ -39,6 +39,7 @@ __all__ = [
     "blackbody_emission_spectrum",
     "scaled_to_luminance",
     "mitsuba_spectrum",
+    "upsampled_reflectance",
 ]
 
 
@@ -181,3 +182,25 @@ def __getattr__(name):
     if name == "LUMINANCE_PER_FILM_Y":
         return _luminance_per_film_y()
     raise AttributeError(name)
+
+
+def upsampled_reflectance(rgb) -> np.ndarray:
+    """The reflectance Mitsuba's spectral variants give a linear Rec.709 albedo ``rgb`` (its
+    ``srgb`` texture: Jakob and Hanika's sigmoid of a quadratic, ``S(c0 l^2 + c1 l + c2)``
+    with ``S(x) = 1/2 + x / (2 sqrt(1 + x^2))``; an infinite ``c2`` is the constant 0 or 1),
+    on ``WAVELENGTHS_NM``, shape (471,).
+
+    References
+    ----------
+    Jakob, W. and Hanika, J. (2019). A low-dimensional function space for efficient spectral
+    upsampling. Computer Graphics Forum, 38(2), 147-155. doi:10.1111/cgf.13626
+    """
+    from lightsim.mitsuba.variant import mitsuba
+
+    mi = mitsuba()[0]
+    c0, c1, c2 = mi.srgb_model_fetch(mi.ScalarColor3f(*[float(c) for c in rgb]))
+    lam = np.asarray(WAVELENGTHS_NM, np.float64)
+    if np.isinf(c2):
+        return np.full_like(lam, 1.0 if c2 > 0 else 0.0)
+    x = (c0 * lam + c1) * lam + c2
+    return 0.5 + 0.5 * x / np.sqrt(1.0 + x * x)

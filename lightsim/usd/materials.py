@@ -9,7 +9,9 @@ The choice of BSDF follows what each UsdPreviewSurface can mean physically:
 * textured roughness, metallic, clearcoat or the specular workflow: ``principled`` (``eta = ior``,
   textured ``base_color``/``roughness``/``metallic``), which Mitsuba documents as gaining a few
   per cent of energy at mid roughness;
-* ``ior`` of 1 (no interface): ``diffuse``.
+* ``ior`` of 1 (no interface): ``diffuse``;
+* a Material prim with ``lightsim:bsdf`` (a metal under a coat): that BSDF
+  (:mod:`lightsim.usd.layered`), the UsdPreviewSurface being the other clients' fallback.
 
 Every surface BSDF is wrapped in ``twosided`` (USD gprims are seen from both sides by default),
 ``opacity < 1`` in ``mask``, and a ``normal`` input bound to a texture in ``normalmap``.
@@ -31,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from lightsim.errors import SceneError
+from lightsim.usd.layered import layered_bsdf
 
 __all__ = ["PREVIEW_SURFACE_DEFAULTS", "MaterialTranslator"]
 
@@ -251,7 +254,8 @@ class MaterialTranslator:
                 self._bsdfs[key] = self.mi.load_dict({"type": "twosided", "bsdf": {
                     "type": "diffuse", "reflectance": {"type": "rgb", "value": [0.18] * 3}}})
             else:
-                self._bsdfs[key] = self.mi.load_dict(self.preview_surface(surface))
+                self._bsdfs[key] = self.mi.load_dict(self.preview_surface(
+                    surface, material.GetPrim()))
         return self._bsdfs[key], self.emission.get(key)
 
     def uv_primvar_for(self, gprim) -> str:
@@ -261,8 +265,10 @@ class MaterialTranslator:
         material, _ = UsdShade.MaterialBindingAPI(gprim).ComputeBoundMaterial()
         return self.uv_primvar.get(str(material.GetPath()), "st") if material else "st"
 
-    def preview_surface(self, surface) -> dict:
-        """The Mitsuba BSDF dict of a UsdPreviewSurface shader."""
+    def preview_surface(self, surface, material_prim=None) -> dict:
+        """The Mitsuba BSDF dict of a UsdPreviewSurface shader, or of the layered material
+        its Material prim describes (:mod:`lightsim.usd.layered`), which the surface's normal
+        map, two-sidedness and opacity then wrap."""
         prim = surface.GetPrim()
         material_path = str(prim.GetParent().GetPath()) if prim.GetParent() else str(prim.GetPath())
         diffuse, diffuse_tex, diffuse_data = self._input(surface, "diffuseColor", "color")
@@ -316,6 +322,9 @@ class MaterialTranslator:
             bsdf = {"type": "plastic", "int_ior": ior, "diffuse_reflectance": base} if alpha < 1e-4 \
                 else {"type": "roughplastic", "distribution": "ggx", "alpha": alpha,
                       "int_ior": ior, "diffuse_reflectance": base}
+        layered = layered_bsdf(self.mi, material_prim) if material_prim is not None else None
+        if layered is not None:
+            bsdf = layered
         if normal_inp and normal_inp.HasConnectedSource():
             bsdf = self._normal_mapped(surface, normal_inp, bsdf)
         bsdf = {"type": "twosided", "bsdf": bsdf}

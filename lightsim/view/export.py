@@ -98,8 +98,13 @@ def _srgb(linear: np.ndarray) -> np.ndarray:
 def _material(materials, stage, prim_path: str) -> dict:
     from lightsim.validate.gbuffer import _surface
 
+    from pxr import UsdShade
+
     albedo, roughness, ior, normal_map = _surface(materials, stage, prim_path)
     entry = {"prim": prim_path, "roughness": float(roughness), "ior": float(ior)}
+    bound = UsdShade.MaterialBindingAPI(stage.GetPrimAtPath(prim_path)).ComputeBoundMaterial()[0]
+    if bound and bound.GetPrim().HasAttribute("lightsim:bsdf"):
+        entry["metal"] = str(bound.GetPath())     # shaded as diffuse: no metals in the viewer
     if abs(float(ior) - 1.0) > 1e-3:    # a varnish: its coat term, as Mitsuba's roughplastic
         from lightsim.validate.shader_export import coat_table
 

@@ -51,32 +51,14 @@ def scotopic_intensity(intensity: np.ndarray) -> float:
                                              WAVELENGTHS_NM))
 
 
-def _sigmoid_polynomial(c0: float, c1: float, c2: float, lam_nm: np.ndarray) -> np.ndarray:
-    """Jakob and Hanika's reflectance, ``S(c0 l^2 + c1 l + c2)`` with ``S(x) = 1/2 + x / (2
-    sqrt(1 + x^2))`` (an infinite ``c2``: the constant 0 or 1), as Mitsuba evaluates it."""
-    if np.isinf(c2):
-        return np.full_like(lam_nm, 1.0 if c2 > 0 else 0.0)
-    x = (c0 * lam_nm + c1) * lam_nm + c2
-    return 0.5 + 0.5 * x / np.sqrt(1.0 + x * x)
-
-
 @lru_cache(maxsize=1)
 def _upsampled() -> tuple[np.ndarray, np.ndarray]:
     """((K, 3) linear Rec.709 albedos, (K, 471) the reflectances the path tracer gives them)."""
-    import mitsuba as mi
+    from lightsim.mitsuba.spectra import upsampled_reflectance
 
-    from lightsim.mitsuba.spectra import WAVELENGTHS_NM
-    from lightsim.mitsuba.variant import mitsuba
-
-    mitsuba()
     levels = np.linspace(0.0, 1.0, FIT_ALBEDOS)
     albedos = np.stack(np.meshgrid(levels, levels, levels, indexing="ij"), -1).reshape(-1, 3)
-    lam = np.asarray(WAVELENGTHS_NM, np.float64)
-    curves = []
-    for rgb in albedos:
-        c0, c1, c2 = mi.srgb_model_fetch(mi.ScalarColor3f(*[float(c) for c in rgb]))
-        curves.append(_sigmoid_polynomial(c0, c1, c2, lam))
-    return albedos, np.asarray(curves)
+    return albedos, np.asarray([upsampled_reflectance(rgb) for rgb in albedos])
 
 
 def rod_weights(intensity: np.ndarray) -> np.ndarray:

@@ -346,16 +346,20 @@ def _bundle(folder: Path) -> None:
 
 def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: str = VARIANT_SET,
                  size: tuple[int, int] = (1280, 720), force: bool = False,
-                 bake: dict | None = None, hypotheses: list | None = None) -> dict:
+                 bake: dict | None = None, hypotheses: list | None = None,
+                 variants: dict | None = None) -> dict:
     """Write the viewer of every hypothesis of ``variant_set`` the viewer can show.
 
     ``bake``: the light bake's settings (:func:`lightsim.view.export.export_view`; None: point
     lights alone, and no daylight). ``hypotheses``: the variants to write (all by default).
+    ``variants``: selections of other variant sets, the same for every hypothesis (e.g.
+    ``{"walls": "plaster"}``).
 
     Returns
     -------
     dict
-        ``{"hypotheses": [names], "missing": {name: why}, "out": folder}``.
+        ``{"hypotheses": [names], "missing": {name: why}, "diffuse": [material paths the
+        viewer shades as diffuse although they are metals], "out": folder}``.
 
     Raises
     ------
@@ -378,9 +382,10 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
             raise SceneError(f"{variant_set} has no variant {', '.join(unknown)}; it has "
                              f"{', '.join(str(n) for n in names)}", file=str(scene_path))
         names = [n for n in names if n in hypotheses]
-    chosen, hypotheses, missing, camera_view = names, {}, {}, None
+    chosen, hypotheses, missing, camera_view, diffuse = names, {}, {}, None, []
+    fixed = dict(variants or {})
     for name in chosen:
-        variants = {variant_set: name} if name else {}
+        variants = {**fixed, variant_set: name} if name else fixed
         label = name or "scene"
         try:
             view = export_view(scene_path, variants, camera,
@@ -392,6 +397,8 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
             continue
         view.display = display_parameters(scene_path, variants, camera)
         camera_view = camera_view or view.camera
+        diffuse += [m["prim"] for m in view.materials if m.get("metal")
+                    and m["prim"] not in diffuse]
         hypotheses[label] = {"glb": base64.b64encode(view.glb).decode("ascii"),
                              "materials": view.materials, "lights": view.lights,
                              "display": view.display, "baked": view.baked_rod_weights,
@@ -411,6 +418,9 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
     note = ("Not in the viewer: " + "; ".join(f"{html.escape(n)} ({html.escape(why)})"
                                               for n, why in missing.items()) + ".") \
         if missing else ""
+    if diffuse:
+        note += (f" {len(diffuse)} surfaces of metal (gilding, corami) are shaded as diffuse "
+                 "in their fallback colour: the viewer has no metals yet.")
     with output as stage:
         _bundle(stage)
         (stage / "scenes.js").write_text("window.LIGHTSIM_VIEW = "
@@ -418,4 +428,5 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
         (stage / "index.html").write_text(_PAGE.format(
             title=html.escape(f"{Path(scene_path).name}: lightsim viewer"), options=options,
             width=width, height=height, missing=note))
-    return {"hypotheses": list(hypotheses), "missing": missing, "out": str(output.folder)}
+    return {"hypotheses": list(hypotheses), "missing": missing, "diffuse": diffuse,
+            "out": str(output.folder)}

@@ -1,0 +1,213 @@
+"""A conductor under an absorbing dielectric coat: silver leaf under a yellow varnish (corami),
+gold leaf under nothing (mordant gilding).
+
+Weidlich and Wilkie's (2007) layered model with one smooth coat. A ray meets the coat's smooth
+interface (relative index ``eta``, Fresnel ``F``); the part ``F`` is reflected as a mirror (the
+varnish's glint), the rest refracts, is attenuated by the coat on the way down and back up
+(Beer-Lambert, single-pass normal-incidence transmittance ``T0``, path ``1/cos`` inside), and is
+reflected by a rough conductor (GGX) whose complex index is the metal's divided by the coat's.
+For outside directions ``wi``, ``wo`` and their refractions ``wi'``, ``wo'``:
+
+    f(wi, wo) = (1 - F(wi)) (1 - F(wo)) T0^(1/cos wi' + 1/cos wo') f_base(wi', wo') / eta^2
+
+(the ``1/eta^2`` is the solid-angle compression of the refraction, which makes the irradiance
+on the base equal the transmitted irradiance). Light reflected back down by the coat's inside
+is not followed (the model's one approximation: at normal incidence it loses
+``F (1 - F) R_base T0^4 / (1 - F R_base T0^2)`` of the albedo, 3 % for silver under a clear
+coat of index 1.5). With ``eta`` 1 and ``T0`` 1 it is the base alone.
+
+The metal's index is Mitsuba's own table (``mitsuba/data/ior/<metal>.eta.spd`` and ``.k.spd``,
+so the base is Mitsuba's ``roughconductor``.
+
+References
+----------
+Weidlich, A. and Wilkie, A. (2007). Arbitrarily layered micro-facet surfaces. GRAPHITE '07,
+171-178. doi:10.1145/1321261.1321292
+Walter, B., Marschner, S., Li, H. and Torrance, K. (2007). Microfacet Models for Refraction
+through Rough Surfaces. EGSR. doi:10.2312/EGWR/EGSR07/195-206
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["PLUGIN", "METALS", "metal_index", "register", "coated_conductor_dict",
+           "normal_incidence_reflectance"]
+
+PLUGIN = "lightsim_coated_conductor"
+"""The Mitsuba plugin name this module registers."""
+
+METALS = ("Ag", "Au", "Cu", "Al")
+"""Metals the scenes use (any name with a table in Mitsuba's ``data/ior`` works)."""
+
+
+@lru_cache(maxsize=None)
+def metal_index(metal: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(wavelengths nm, n, k) of ``metal`` from Mitsuba's tables, shape (N,) each.
+
+    Raises
+    ------
+    ValueError
+        Mitsuba has no table for ``metal``.
+    """
+    import mitsuba
+
+    folder = Path(mitsuba.__file__).parent / "data" / "ior"
+    tables = [folder / f"{metal}.{part}.spd" for part in ("eta", "k")]
+    if not all(t.is_file() for t in tables):
+        known = sorted({p.name.split(".")[0] for p in folder.glob("*.eta.spd")})
+        raise ValueError(f"no complex index for conductor {metal!r}; Mitsuba has {known}")
+    eta, k = (np.loadtxt(t, comments="#") for t in tables)
+    return eta[:, 0], eta[:, 1], np.interp(eta[:, 0], k[:, 0], k[:, 1])
+
+
+def normal_incidence_reflectance(metal: str, coat_ior: float = 1.0,
+                                 coat_rgb=None) -> np.ndarray:
+    """The model's reflectance at normal incidence for a smooth base, on 360-830 nm (1 nm),
+    shape (471,): ``F + (1 - F)^2 R_base T0^2``, with ``F = ((eta - 1)/(eta + 1))^2``, the
+    metal's Fresnel reflectance ``R_base = ((n - eta)^2 + k^2) / ((n + eta)^2 + k^2)`` against
+    the coat, and ``T0`` the coat colour ``coat_rgb`` as Mitsuba upsamples it (None: clear)."""
+    from lightsim.mitsuba.spectra import WAVELENGTHS_NM, upsampled_reflectance
+
+    lam = np.asarray(WAVELENGTHS_NM, float)
+    wavelengths, n, k = metal_index(metal)
+    n, k = np.interp(lam, wavelengths, n), np.interp(lam, wavelengths, k)
+    base = ((n - coat_ior) ** 2 + k**2) / ((n + coat_ior) ** 2 + k**2)
+    fresnel = ((coat_ior - 1.0) / (coat_ior + 1.0)) ** 2
+    t0 = 1.0 if coat_rgb is None else upsampled_reflectance(coat_rgb)
+    return fresnel + (1.0 - fresnel) ** 2 * base * t0**2
+
+
+def _regular(wavelengths, values) -> dict:
+    """A Mitsuba ``regular`` spectrum on 360-830 nm, 1 nm. (An ``irregular`` spectrum on the
+    table's own nodes gave a rough conductor 12 % less albedo at GGX alpha 0.3 in Mitsuba
+    3.9.1's llvm variant, and the right one at alpha 0.001.)"""
+    grid = np.arange(360.0, 831.0, 1.0)
+    return {"type": "regular", "wavelength_min": 360.0, "wavelength_max": 830.0,
+            "values": ", ".join(f"{v:.6f}" for v in np.interp(grid, wavelengths, values))}
+
+
+def coated_conductor_dict(metal: str, alpha: float, coat_ior: float = 1.5,
+                          coat_transmittance=None) -> dict:
+    """The Mitsuba dict of the plugin: ``metal`` (a Mitsuba table name), GGX ``alpha`` of the
+    base, the coat's index and its single-pass normal-incidence transmittance (a Mitsuba
+    texture or spectrum dict; None for a clear coat)."""
+    wavelengths, n, k = metal_index(metal)
+    base = {"type": "roughconductor", "distribution": "ggx", "alpha": float(alpha),
+            "eta": _regular(wavelengths, n / coat_ior),
+            "k": _regular(wavelengths, k / coat_ior)}
+    if coat_ior == 1.0 and coat_transmittance is None:
+        return base                                          # no coat: the metal alone
+    plugin = {"type": PLUGIN, "coat_ior": float(coat_ior), "base": base}
+    if coat_transmittance is not None:
+        plugin["coat_transmittance"] = coat_transmittance
+    return plugin
+
+
+def _plugin_class(mi):
+    import drjit as dr
+
+    class CoatedConductor(mi.BSDF):
+        """The layered BSDF (see the module)."""
+
+        def __init__(self, props):
+            mi.BSDF.__init__(self, props)
+            self.eta = float(props.get("coat_ior", 1.5))
+            if self.eta < 1.0:
+                raise ValueError(f"{PLUGIN}: coat_ior {self.eta} must be at least 1")
+            self.base = props.get("base")
+            self.transmittance = (props.get_texture("coat_transmittance")
+                                  if "coat_transmittance" in props else None)
+            delta = mi.BSDFFlags.DeltaReflection | mi.BSDFFlags.FrontSide
+            glossy = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
+            self.m_components = [delta, glossy]
+            self.m_flags = delta | glossy
+
+        def _refract_in(self, w):
+            """``w`` (outside, z > 0) refracted into the coat, pointing away from the
+            surface, and the coat's Fresnel reflectance for it."""
+            cos_theta = mi.Frame3f.cos_theta(w)
+            fresnel = mi.fresnel(cos_theta, self.eta)[0] if self.eta > 1.0 else mi.Float(0.0)
+            inv = 1.0 / self.eta
+            cos_in = dr.safe_sqrt(1.0 - (1.0 - cos_theta * cos_theta) * inv * inv)
+            return mi.Vector3f(w.x * inv, w.y * inv, cos_in), fresnel
+
+        def _attenuation(self, si, cos_in_i, cos_in_o, active):
+            if self.transmittance is None:
+                return mi.Spectrum(1.0)
+            t0 = dr.clip(self.transmittance.eval(si, active), 1e-6, 1.0)
+            return dr.exp(dr.log(t0) * (dr.rcp(cos_in_i) + dr.rcp(cos_in_o)))
+
+        def sample(self, ctx, si, sample1, sample2, active=True):
+            active = active & (mi.Frame3f.cos_theta(si.wi) > 0)
+            wi_in, f_i = self._refract_in(si.wi)
+            mirror = sample1 < f_i
+            inner = mi.SurfaceInteraction3f(si)
+            inner.wi = wi_in
+            base, base_weight = self.base.sample(
+                ctx, inner, dr.clip((sample1 - f_i) / (1.0 - f_i), 0.0, 0.999999), sample2,
+                active & ~mirror)
+            cos_in_o = mi.Frame3f.cos_theta(base.wo)
+            sin2_out = (1.0 - cos_in_o * cos_in_o) * self.eta * self.eta
+            leaves = (sin2_out < 1.0) & (cos_in_o > 0) & (base.pdf > 0)
+            wo = mi.Vector3f(base.wo.x * self.eta, base.wo.y * self.eta,
+                             dr.safe_sqrt(1.0 - sin2_out))
+            cos_o = mi.Frame3f.cos_theta(wo)
+            f_o = mi.fresnel(cos_o, self.eta)[0] if self.eta > 1.0 else mi.Float(0.0)
+            bs = dr.zeros(mi.BSDFSample3f)
+            bs.wo = dr.select(mirror, mi.reflect(si.wi), wo)
+            bs.pdf = dr.select(mirror, f_i, (1.0 - f_i) * base.pdf * cos_o
+                               / (self.eta * self.eta * dr.maximum(cos_in_o, 1e-8)))
+            bs.eta = 1.0
+            bs.sampled_component = dr.select(mirror, mi.UInt32(0), mi.UInt32(1))
+            bs.sampled_type = dr.select(mirror, mi.UInt32(+mi.BSDFFlags.DeltaReflection),
+                                        mi.UInt32(+mi.BSDFFlags.GlossyReflection))
+            weight = base_weight * (1.0 - f_o) * self._attenuation(
+                si, wi_in.z, cos_in_o, active & ~mirror & leaves)
+            weight = dr.select(mirror, mi.Spectrum(1.0), weight)
+            ok = active & (mirror | leaves)
+            return bs, dr.select(ok, weight, 0.0)
+
+        def eval_pdf(self, ctx, si, wo, active=True):
+            cos_o = mi.Frame3f.cos_theta(wo)
+            active = active & (mi.Frame3f.cos_theta(si.wi) > 0) & (cos_o > 0)
+            wi_in, f_i = self._refract_in(si.wi)
+            wo_in, f_o = self._refract_in(wo)
+            inner = mi.SurfaceInteraction3f(si)
+            inner.wi = wi_in
+            value, pdf = self.base.eval_pdf(ctx, inner, wo_in, active)
+            jacobian = cos_o / (self.eta * self.eta * wo_in.z)     # d omega' / d omega
+            value = value * (1.0 - f_i) * (1.0 - f_o) * jacobian * self._attenuation(
+                si, wi_in.z, wo_in.z, active)
+            return dr.select(active, value, 0.0), dr.select(active, pdf * (1.0 - f_i) * jacobian,
+                                                            0.0)
+
+        def eval(self, ctx, si, wo, active=True):
+            return self.eval_pdf(ctx, si, wo, active)[0]
+
+        def pdf(self, ctx, si, wo, active=True):
+            return self.eval_pdf(ctx, si, wo, active)[1]
+
+        def traverse(self, callback):
+            pass
+
+        def to_string(self):
+            return f"CoatedConductor[coat_ior={self.eta}, base={self.base}]"
+
+    return CoatedConductor
+
+
+_REGISTERED: set[str] = set()
+
+
+def register(mi) -> None:
+    """Register the plugin with Mitsuba for the active variant (once per variant)."""
+    variant = mi.variant()
+    if variant in _REGISTERED:
+        return
+    cls = _plugin_class(mi)
+    mi.register_bsdf(PLUGIN, lambda props: cls(props))
+    _REGISTERED.add(variant)
