@@ -296,7 +296,27 @@ def _sun_sky(time: str):
     def build(stage, props):
         _sky(stage, "daylight/sun-sky", date=DAY["date"], calendar=DAY["calendar"], time=time,
              turbidity=3.0)
+        _sky_texture(stage, props, time)
     return build
+
+
+def _sky_texture(stage, props, time):
+    """The sun and sky as a DomeLight texture for USD clients other than lightsim (which
+    renders the prim's ``abacus:source`` and ignores it): :func:`abacus.clear_sky.clear_sky_map`
+    for the sun's place at ``time``, written by :func:`build_camerino` with the textures."""
+    from pxr import Sdf, UsdLux
+
+    from abacus.clear_sky import clear_sky_map
+    from abacus.daylight import SKY_DEFAULTS, sun_for
+
+    _, elevation, azimuth = sun_for({**SKY_DEFAULTS, **DAY, "time": time})
+    name = f"sky_{time.replace(':', '')}.exr"
+    props["skies"][name] = clear_sky_map(elevation, azimuth, SKY_TEXTURE_HEIGHT)
+    dome = UsdLux.DomeLight(stage.GetPrimAtPath("/Camerino/Lights/Sky"))
+    dome.CreateTextureFileAttr(Sdf.AssetPath(f"./textures/{name}"))
+    dome.CreateTextureFormatAttr(UsdLux.Tokens.latlong)
+    dome.CreateIntensityAttr(1.0)             # the texture is in nits
+    dome.CreateColorAttr((1.0, 1.0, 1.0))
 
 
 def _overcast(stage, props):
@@ -442,6 +462,9 @@ east window and the sun it lets onto the floor on a June morning, the candles on
 and both torches of the torch variant; ``PaintingDetail`` frames the portrait; ``View<name>``
 stands before each painting at its viewing distance."""
 
+SKY_TEXTURE_HEIGHT = 128
+"""Rows of the sun-sky DomeLights' textures for other USD clients (1.4 degree pixels)."""
+
 DAY = {"date": "1572-06-15", "calendar": "julian"}
 """The day of the daylight hypotheses (Julian calendar, as the sources give it)."""
 
@@ -517,7 +540,7 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
 
     from lightsim.atomic import atomic_path
     from lightsim.output import OutputSet
-    from scenes.textures import write_textures
+    from scenes.textures import write_sky_texture, write_textures
 
     assets = dict(assets or {})
     if assets and out is None:
@@ -677,7 +700,7 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
     UsdGeom.Xform.Define(stage, "/Camerino/Lights")
     # On the root, so that a lighting variant can also choose the shutters' variant.
     lighting = root.GetPrim().GetVariantSets().AddVariantSet("lighting")
-    props = {"wax": wax, "brass": brass, "wood": wood}
+    props = {"wax": wax, "brass": brass, "wood": wood, "skies": {}}
     for name, (builder, shutters_state) in LIGHTING.items():
         lighting.AddVariant(name)
         lighting.SetVariantSelection(name)
@@ -697,6 +720,8 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
     text = layer.ExportToString()
     with output as stage:
         write_textures(stage / "textures")
+        for name, luminance in props["skies"].items():
+            write_sky_texture(stage / "textures" / name, luminance)
         with atomic_path(stage / out.name) as tmp:
             tmp.write_text(text, encoding="utf-8")
     return out

@@ -13,7 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["TEXTURES", "NORMAL_MAPS", "CORAMI_PANEL_M", "CORAMI_RELIEF_MM", "write_textures"]
+__all__ = ["TEXTURES", "NORMAL_MAPS", "CORAMI_PANEL_M", "CORAMI_RELIEF_MM", "write_textures",
+           "write_sky_texture"]
 
 
 def _ellipse(h, w, cy, cx, ry, rx):
@@ -227,3 +228,21 @@ def write_textures(folder: Path) -> dict[str, Path]:
             Image.fromarray(pixels, "RGB").save(tmp, format="PNG", optimize=False)
         paths[name] = path
     return paths
+
+
+def write_sky_texture(path: Path, luminance: np.ndarray) -> Path:
+    """A latitude-longitude sky (:func:`abacus.clear_sky.clear_sky_map`, (H, 2H) cd/m^2) as
+    a float32 RGB EXR (grey: R = G = B = luminance, so that a UsdLux intensity of 1 gives it
+    in nits), written atomically."""
+    import OpenEXR
+
+    from lightsim.atomic import atomic_path
+    from lightsim.exr import REC709_CHROMATICITIES, write_exr_file
+
+    plane = np.ascontiguousarray(luminance, dtype=np.float32)
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage,
+              "chromaticities": REC709_CHROMATICITIES, "envmap": OpenEXR.ENVMAP_LATLONG}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with atomic_path(path) as tmp:
+        write_exr_file(OpenEXR.File(header, {"R": plane, "G": plane, "B": plane}), tmp)
+    return path

@@ -17,7 +17,10 @@ from scenes.textures import NORMAL_MAPS, TEXTURES
 def test_rebuild_is_byte_identical(tmp_path):
     rebuilt = build_camerino(tmp_path / "camerino.usda")
     assert rebuilt.read_bytes() == DEFAULT_SCENE.read_bytes()
-    for name in [*TEXTURES, *NORMAL_MAPS]:
+    committed = sorted(p.name for p in (DEFAULT_SCENE.parent / "textures").iterdir())
+    assert committed == sorted(p.name for p in (tmp_path / "textures").iterdir())
+    assert {*TEXTURES, *NORMAL_MAPS} < set(committed)       # and the skies' EXRs
+    for name in committed:
         assert (tmp_path / "textures" / name).read_bytes() == \
             (DEFAULT_SCENE.parent / "textures" / name).read_bytes()
 
