@@ -95,6 +95,29 @@ def test_axes_that_change_nothing_are_dropped_and_overrides_compose(tmp_path):
     assert Usd.Stage.Open(str(CAMERINO)).GetRootLayer().dirty is False  # scene untouched
 
 
+def test_a_study_swaps_the_walls_a_hypothetical_element(tmp_path):
+    """The walls' variant set lives on their material, not the root: a study axis reaches it
+    all the same, and each job's stage binds the walls it names (the corami's layered metal,
+    or bare plaster)."""
+    from lightsim.mitsuba.variant import mitsuba
+    from lightsim.study.jobs import write_job_layer
+    from lightsim.study.spec import load_study
+    from lightsim.usd.layered import layered_bsdf
+    from lightsim.usd.stage import open_stage
+
+    study = load_study(_camerino_study(
+        tmp_path, "  lighting: [night_candles]\n  walls: [corami, plaster]\n"))
+    assert [job.id for job in study.jobs] == ["lighting-night_candles__walls-corami",
+                                              "lighting-night_candles__walls-plaster"]
+    mi = mitsuba()[0]
+    kinds = []
+    for job in study.jobs:
+        stage = open_stage(write_job_layer(job, study.scene, tmp_path / job.id),
+                           job.variants).stage
+        kinds.append(layered_bsdf(mi, stage.GetPrimAtPath("/Camerino/Looks/Walls")))
+    assert kinds[0]["type"] == "lightsim_coated_conductor" and kinds[1] is None
+
+
 def _run(args, **kwargs):
     return subprocess.run([sys.executable, "-m", "lightsim.cli", *map(str, args)],
                           capture_output=True, text=True, timeout=900, **kwargs)

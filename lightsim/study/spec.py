@@ -246,9 +246,14 @@ def load_study(path) -> Study:
         check.fail(("axes",), "axes is a mapping of axis: [values]")
     axes = dict(axes)
     time = _time_axis(axes.pop("time"), check) if "time" in axes else None
-    root = info.stage.GetDefaultPrim() or info.stage.GetPseudoRoot()
-    variant_sets = {name: root.GetVariantSets().GetVariantSet(name).GetVariantNames()
-                    for name in root.GetVariantSets().GetNames()}
+    # Any prim's variant sets (the walls' on their material, the lighting on the root), as
+    # open_stage selects them wherever they are.
+    variant_sets: dict[str, list] = {}
+    for prim in info.stage.Traverse():
+        for name in prim.GetVariantSets().GetNames():
+            names = prim.GetVariantSets().GetVariantSet(name).GetVariantNames()
+            variant_sets.setdefault(name, [])
+            variant_sets[name] += [n for n in names if n not in variant_sets[name]]
     cameras = [str(p.GetPath()) for p in info.stage.Traverse() if p.GetTypeName() == "Camera"]
     for axis, values in axes.items():
         if not isinstance(values, list) or not values:
