@@ -159,7 +159,7 @@ def test_sampling_agrees_with_the_integrated_eval(mi, theta):
 
 def test_the_corami_have_golds_colour_and_the_fallbacks_are_the_models(mi):
     """Silver under the corami's varnish has gold's chromaticity at normal incidence (what
-    the technique imitated; within 0.005 in CIE xy), and each layered metal's
+    the technique imitated; within 0.003 in CIE xy), and each layered metal's
     UsdPreviewSurface colour is the model's normal-incidence reflectance under D65 in linear
     Rec.709 (within 0.01), computed here with colour-science."""
     import colour
@@ -175,6 +175,7 @@ def test_the_corami_have_golds_colour_and_the_fallbacks_are_the_models(mi):
         return (reflectance * d65) @ cmfs / (d65 @ cmfs[:, 1])
 
     gold = colour.XYZ_to_xy(xyz(normal_incidence_reflectance("Au")))
+    np.testing.assert_allclose(gold, (0.3808, 0.4000), atol=5e-4)        # the README's
     for name, spec in METALS.items():
         coated = spec["coat_ior"] > 1.0
         r = normal_incidence_reflectance(spec["conductor"], spec["coat_ior"],
@@ -182,4 +183,6 @@ def test_the_corami_have_golds_colour_and_the_fallbacks_are_the_models(mi):
         rgb = colour.XYZ_to_RGB(xyz(r), "sRGB", apply_cctf_encoding=False,
                                 chromatic_adaptation_transform=None)
         np.testing.assert_allclose(np.clip(rgb, 0, 1), spec["fallback"], atol=0.01)
-        assert np.hypot(*(colour.XYZ_to_xy(xyz(r)) - gold)) < 0.005, name
+        assert np.hypot(*(colour.XYZ_to_xy(xyz(r)) - gold)) < 0.003, name
+        if name == "corami":
+            np.testing.assert_allclose(colour.XYZ_to_xy(xyz(r)), (0.3816, 0.4023), atol=5e-4)
