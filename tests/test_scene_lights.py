@@ -11,7 +11,7 @@ import pytest
 
 import abacus
 from abacus.source import equivalent_sphere_radius_m
-from scenes.lights import REC709_Y, author_light
+from scenes.lights import REC709_Y, author_light, usdlux_colour
 
 SPHERES = ["candle/beeswax", "candle/tallow", "candle/paraffin", "torch/beeswax", "torch/pitch",
            "lamp/olive-oil", "hearth/wood-fire", "led/museum-spot-3000k"]
@@ -130,3 +130,41 @@ def test_blender_imports_each_light_with_the_entry_s_candela_lux_and_colour(tmp_
             assert kind == "POINT"
             assert float(energy) * luminance == pytest.approx(source.luminous_flux_lm,
                                                               rel=1e-4), name
+
+
+@pytest.mark.skipif(not BLENDER.is_file(), reason="Blender (bpy wheel) is installed by make test")
+def test_blender_lights_the_camerino_by_its_candles(tmp_path):
+    """The bundled camerino by candlelight, imported into Blender 4.2 as it stands (a layer
+    selecting ``lighting=night_candles`` over it): six point lights, each with the beeswax
+    candle's luminous intensity and colour (the window's PortalLight, which Blender's importer
+    also makes a point light, aside)."""
+    from scenes.camerino import DEFAULT_SCENE
+
+    wrapper = tmp_path / "night.usda"
+    wrapper.write_text(
+        '#usda 1.0\n(\n    defaultPrim = "Camerino"\n    metersPerUnit = 1\n    upAxis = "Y"\n'
+        f'    subLayers = [@{DEFAULT_SCENE}@]\n)\n\n'
+        'over "Camerino" (\n    variants = {\n        string lighting = "night_candles"\n    }\n)\n'
+        '{\n}\n')
+    script = tmp_path / "read.py"
+    script.write_text(
+        "import sys, bpy\n"
+        "bpy.ops.wm.read_factory_settings(use_empty=True)\n"
+        "bpy.ops.wm.usd_import(filepath=sys.argv[-1])\n"
+        "for o in bpy.context.scene.objects:\n"
+        "    if o.type == 'LIGHT':\n"
+        "        print('LIGHT', o.name, o.data.type, o.data.energy, *o.data.color)\n")
+    result = subprocess.run([str(BLENDER), str(script), str(wrapper)], capture_output=True,
+                            text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    lights = [line.split()[1:] for line in result.stdout.splitlines()
+              if line.startswith("LIGHT ") and not line.split()[1].startswith("Portal")]
+    assert len(lights) == 6, lights
+    candle = abacus.get("candle/beeswax")
+    expected = np.array(usdlux_colour(candle))
+    for name, kind, energy, *rgb in lights:
+        rgb = np.array(rgb, float)
+        assert kind == "POINT"
+        assert float(energy) * float(rgb @ REC709_Y) / (4 * math.pi) == pytest.approx(
+            candle.luminous_intensity_cd, rel=1e-4), name
+        np.testing.assert_allclose(rgb, expected, atol=1e-4)
