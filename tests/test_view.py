@@ -154,7 +154,8 @@ def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
     gbuffer = render_gbuffer(info, translation, *SIZE)
     lights = scene_point_lights(info)
     expected = shade(gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.roughness,
-                     gbuffer.ior, gbuffer.camera_position, lights, diffuse_model="coat")
+                     gbuffer.ior, gbuffer.camera_position, lights, diffuse_model="coat",
+                     metal_f0=gbuffer.metal_f0)
     # pixels of flat materials (the albedo constant over their 5 x 5 neighbourhood: a
     # texture's detail is sampled differently by a mip-mapped GPU and the point-sampled
     # G-buffer), lit (inside both shaders' light: the numpy shader has no cones)
@@ -175,6 +176,58 @@ def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
     assert lit.sum() > 200
     # measured: median 1.00001, 5th to 95th percentile 0.9998 to 1.0001
     assert abs(np.median(ratio) - 1) < 0.002
+    assert np.percentile(np.abs(ratio - 1), 90) < 0.005
+
+
+def test_the_viewers_metals_are_the_reference_shaders(tmp_path):
+    """With the corami (a layered metal, which the viewer shows as a metal of its
+    normal-incidence colour: no diffuse, GGX with Schlick's Fresnel) under the museum's
+    spots: the viewer's radiance against :func:`lightsim.validate.shade` with the G-buffer's
+    metal F0, on the walls' pixels where albedo and normal are flat over 5 x 5 and both
+    spots reach, within 0.2 % (median) and 0.5 % (90th percentile); and the page says the
+    metals are approximated."""
+    from scipy.ndimage import generic_filter
+
+    from lightsim.usd.stage import open_stage
+    from lightsim.usd.translate import translate_stage
+    from lightsim.validate.gbuffer import render_gbuffer, scene_point_lights
+    from lightsim.validate.shader import shade
+    from lightsim.view.viewer import write_viewer
+    from tests.browser import headless_chromium
+
+    out = tmp_path / "viewer"
+    result = write_viewer(CAMERINO, out, camera=CAMERA, size=SIZE, hypotheses=["museum_led"])
+    assert "/Camerino/Looks/Walls" in result["metals"]
+    browser = headless_chromium(tmp_path / "profile", "400,300")
+    try:
+        _open(browser, out)
+        assert "plain metals" in browser.page_source
+        _show(browser, "museum_led")
+        radiance = _radiance(browser, baked=False)[..., :3]
+    finally:
+        browser.quit()
+    info = open_stage(CAMERINO, {"lighting": "museum_led"})
+    gbuffer = render_gbuffer(info, translate_stage(info, CAMERA), *SIZE)
+    assert np.isfinite(gbuffer.metal_f0[..., 0]).sum() > 1000       # the walls are metal
+    expected = shade(gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.roughness,
+                     gbuffer.ior, gbuffer.camera_position, scene_point_lights(info),
+                     diffuse_model="coat", metal_f0=gbuffer.metal_f0)
+    metal = np.isfinite(gbuffer.metal_f0[..., 0])
+    normal_z = np.nan_to_num(gbuffer.normal @ np.array([0.3, 0.5, 0.8]), nan=-9.0)
+    flat = (generic_filter(normal_z, np.ptp, size=5) < 0.01) & metal   # the embossing mipmapped
+    ours, truth = radiance.sum(axis=2), expected.sum(axis=2)
+    lit = flat & np.isfinite(truth) & (truth > 1e-3 * np.nanmax(np.where(metal, truth, 0)))
+    from lightsim.view.export import export_view
+
+    for spot in export_view(CAMERINO, {"lighting": "museum_led"}, CAMERA).lights:
+        towards = np.nan_to_num(gbuffer.position) - np.asarray(spot["position"])
+        towards /= np.maximum(np.linalg.norm(towards, axis=2, keepdims=True), 1e-9)
+        lit &= np.arccos(np.clip(towards @ np.asarray(spot["axis"]), -1, 1)) \
+            < 0.95 * spot["cone"][0]                    # inside every spot's cone
+    ratio = ours[lit] / truth[lit]
+    assert lit.sum() > 100, (lit.sum(), flat.sum(), metal.sum())
+    # measured: 774 pixels, median 0.99977, 90 % within 0.16 %
+    assert abs(np.median(ratio) - 1) < 0.002, np.median(ratio)
     assert np.percentile(np.abs(ratio - 1), 90) < 0.005
 
 

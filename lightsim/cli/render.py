@@ -122,9 +122,9 @@ def _view(args) -> int:
     print(f"{result['out']}/index.html: {', '.join(result['hypotheses'])}")
     for name, why in result["missing"].items():
         print(f"not in the viewer: {name} ({why})", file=sys.stderr)
-    if result["diffuse"]:
-        print(f"shaded as diffuse (the viewer has no metals yet): {', '.join(result['diffuse'])}",
-              file=sys.stderr)
+    if result["metals"]:
+        print(f"shown as plain metals (no coat glint; the baked light reflected uniformly): "
+              f"{', '.join(result['metals'])}", file=sys.stderr)
     if args.snapshot:
         from lightsim.view.snapshot import snapshot_viewer
 

@@ -22,6 +22,8 @@ class GBuffer:
         World position (m), unit shading normal, linear Rec.709 diffuse albedo.
     roughness, ior : (H, W) float
     camera_position : (3,) float, m
+    metal_f0 : (H, W, 3) float
+        A metal's normal-incidence reflectance where the pixel sees one, NaN elsewhere.
     """
 
     position: np.ndarray
@@ -30,11 +32,14 @@ class GBuffer:
     roughness: np.ndarray
     ior: np.ndarray
     camera_position: np.ndarray
+    metal_f0: np.ndarray | None = None
 
 
 def _surface(materials, stage, prim_path: str):
-    """(albedo value or texture array, roughness, ior, encoded normal map or None) of the
-    UsdPreviewSurface bound to a prim; the specification's fallbacks when it has none."""
+    """(albedo value or texture array, roughness, ior, encoded normal map or None, metal F0
+    or None) of the UsdPreviewSurface bound to a prim; the specification's fallbacks when it
+    has none. A layered metal (``lightsim:bsdf`` on the Material, :mod:`lightsim.usd.layered`)
+    is a metal of its UsdPreviewSurface colour as F0 and its ``lightsim:roughness``."""
     from pxr import UsdShade
 
     from lightsim.usd.materials import PREVIEW_SURFACE_DEFAULTS as DEFAULTS
@@ -44,13 +49,18 @@ def _surface(materials, stage, prim_path: str):
     surface = material.ComputeSurfaceSource()[0] if material else None
     if not surface:
         return (np.asarray(DEFAULTS["diffuseColor"]), DEFAULTS["roughness"], DEFAULTS["ior"],
-                None)
+                None, None)
     diffuse, _, texture = materials._input(surface, "diffuseColor", "color")
     roughness, _, _ = materials._input(surface, "roughness", "float")
     ior, _, _ = materials._input(surface, "ior", "float")
     albedo = texture if texture is not None else np.asarray(diffuse, dtype=np.float64)
     normals = materials.normal_texture(surface)
-    return albedo, float(roughness), float(ior), None if normals is None else normals[1]
+    normal_map = None if normals is None else normals[1]
+    metal = material.GetPrim().GetAttribute("lightsim:roughness")
+    if material.GetPrim().HasAttribute("lightsim:bsdf") and metal and metal.HasValue():
+        f0 = np.asarray(diffuse, dtype=np.float64)[:3]
+        return albedo, float(metal.Get()), float(ior), normal_map, f0
+    return albedo, float(roughness), float(ior), normal_map, None
 
 
 def _lookup(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -102,6 +112,7 @@ def render_gbuffer(info, translation, width: int, height: int, spp: int = 16) ->
     normal = np.where(hit[..., None], normal / np.maximum(
         np.linalg.norm(normal, axis=2, keepdims=True), 1e-12), np.nan)
     albedo = np.full(position.shape, np.nan)
+    metal_f0 = np.full(position.shape, np.nan)
     roughness = np.full(hit.shape, np.nan)
     ior = np.full(hit.shape, np.nan)
     from lightsim.usd.materials import MaterialTranslator
@@ -116,15 +127,17 @@ def render_gbuffer(info, translation, width: int, height: int, spp: int = 16) ->
         shape = registry.get(int(index))
         # Shape ids are the translator's keys, "NNNNN:/prim/path".
         prim_path = shape.id().split(":", 1)[-1] if shape is not None else ""
-        base, r, n, normal_map = _surface(materials, info.stage, prim_path)
+        base, r, n, normal_map, f0 = _surface(materials, info.stage, prim_path)
         mask = hit & (shape_index == index)
         roughness[mask], ior[mask] = r, n
+        if f0 is not None:
+            metal_f0[mask] = f0
         albedo[mask] = _lookup(base, uv[mask]) if base.ndim == 3 else base[:3]
         if normal_map is not None:
             normal[mask] = _perturb(normal[mask], dp_du[mask], _lookup(normal_map, uv[mask]))
     position = np.where(hit[..., None], position, np.nan)
     return GBuffer(position, normal, albedo, roughness, ior,
-                   np.asarray(translation.camera.origin, dtype=np.float64))
+                   np.asarray(translation.camera.origin, dtype=np.float64), metal_f0)
 
 
 def scene_point_lights(info) -> list:

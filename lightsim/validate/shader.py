@@ -12,6 +12,12 @@ painting computes per pixel, for point-like lights:
 * ``E_l = I_l / d^2``: the illuminance of a point light of intensity ``I_l`` (for a sphere light
   ``I = L pi r^2``, exact for its diffuse part).
 
+A metal (``metal_f0`` given where a pixel is one) has no diffuse term and Schlick's Fresnel
+``F0 + (1 - F0)(1 - v.h)^5`` per colour channel, ``F0`` its normal-incidence reflectance: the
+real-time approximation of a conductor (or of lightsim's coated conductor, whose F0 then holds
+the coat's reflection and absorption; the coat's own mirror glint and the light it sends back
+down are not in it).
+
 ``k_d`` selects the diffuse weighting: ``"reference"`` is equation (1) as published (``k_d = 1``);
 ``"coat"`` is what Mitsuba's ``roughplastic`` does for a varnish over paint, the diffuse light
 crossing the rough interface twice, ``k_d = T(n.l) T(n.v) / (eta^2 (1 - F_dr))`` with
@@ -28,6 +34,8 @@ Heitz, E. (2014). Understanding the Masking-Shadowing Function in Microfacet-Bas
 Journal of Computer Graphics Techniques, 3(2), 48-107.
 Cook, R. L. and Torrance, K. E. (1982). A Reflectance Model for Computer Graphics. ACM
 Transactions on Graphics, 1(1), 7-24. doi:10.1145/357290.357293
+Schlick, C. (1994). An Inexpensive BRDF Model for Physically-based Rendering. Computer
+Graphics Forum, 13(3), 233-246. doi:10.1111/1467-8659.1330233
 """
 
 from __future__ import annotations
@@ -37,7 +45,8 @@ from functools import lru_cache
 
 import numpy as np
 
-__all__ = ["PointLight", "fresnel_dielectric", "ggx_distribution", "smith_lambda",
+__all__ = ["PointLight", "fresnel_dielectric", "fresnel_schlick", "ggx_distribution",
+           "smith_lambda",
            "rough_reflectance", "internal_diffuse_reflectance", "DIFFUSE_MODELS", "shade"]
 
 
@@ -58,6 +67,12 @@ def fresnel_dielectric(cos_i: np.ndarray, eta: float) -> np.ndarray:
     r_s = (cos_i - eta * cos_t) / (cos_i + eta * cos_t)
     r_p = (eta * cos_i - cos_t) / (eta * cos_i + cos_t)
     return np.where(sin_t2 >= 1.0, 1.0, 0.5 * (r_s**2 + r_p**2))
+
+
+def fresnel_schlick(cos_i: np.ndarray, f0: np.ndarray) -> np.ndarray:
+    """Schlick's approximation ``F0 + (1 - F0)(1 - cos)^5``; ``cos_i`` (...), ``f0`` (..., 3)."""
+    weight = (1.0 - np.clip(cos_i, 0.0, 1.0)) ** 5
+    return f0 + (1.0 - f0) * weight[..., None]
 
 
 def ggx_distribution(cos_h: np.ndarray, alpha) -> np.ndarray:
@@ -130,7 +145,8 @@ DIFFUSE_MODELS = {"reference": _kd_reference, "coat": _kd_coat}
 
 
 def shade(position, normal, albedo, roughness, ior, camera_position, lights,
-          diffuse_model: str = "reference", fresnel: bool = True) -> np.ndarray:
+          diffuse_model: str = "reference", fresnel: bool = True,
+          metal_f0=None) -> np.ndarray:
     """Outgoing radiance towards the camera, per pixel.
 
     Parameters
@@ -146,6 +162,9 @@ def shade(position, normal, albedo, roughness, ior, camera_position, lights,
     diffuse_model : {"reference", "coat"}
     fresnel : bool
         False replaces F by 1 (a deliberately wrong shader, for validation tests).
+    metal_f0 : (H, W, 3) float, optional
+        A metal's normal-incidence reflectance (linear Rec.709) where the pixel is a metal,
+        NaN elsewhere.
 
     Returns
     -------
@@ -180,6 +199,11 @@ def shade(position, normal, albedo, roughness, ior, camera_position, lights,
             kd[mask] = 1.0 if n == 1.0 else kd_model(np.clip(cos_l[mask], 0, 1),
                                                      np.clip(cos_v[mask], 0, 1), a, n)
         brdf = albedo / np.pi * kd[..., None] + specular[..., None]
+        if metal_f0 is not None:
+            metal = np.isfinite(metal_f0[..., 0])
+            lobe = ggx_distribution(cos_h, alpha) * g2 / np.maximum(4 * cos_l * cos_v, 1e-7)
+            conductor = fresnel_schlick(cos_vh, np.nan_to_num(metal_f0)) * lobe[..., None]
+            brdf = np.where(metal[..., None], conductor, brdf)
         irradiance = np.where(lit, cos_l / distance2, 0.0)
         radiance += brdf * irradiance[..., None] * np.asarray(light.intensity_rgb)[None, None, :]
     return radiance

@@ -209,6 +209,8 @@ uniform bool coat;               // the varnish's diffuse weighting k_d
 uniform float coatReflectance[COAT_SIZE];  // R(mu) of the interface, mu = 1e-4 ... 1
 uniform float coatInternal;      // F_dr, its cosine-weighted internal reflectance
 uniform float coatExternal;      // its cosine-weighted external reflectance (diffuse light in)
+uniform bool metal;              // a metal: no diffuse, Schlick's Fresnel of metalF0
+uniform vec3 metalF0;            // its normal-incidence reflectance, linear Rec.709
 uniform bool bakedLight;         // add the vertices' baked irradiance (diffuse only)
 uniform vec3 bakedRodWeights;    // scotopic albedo = dot(w, albedo) under the baked light
 uniform bool scotopicAlpha;      // alpha = scotopic luminance (else 1)
@@ -290,19 +292,32 @@ void main() {
         vec3 l = toLight / sqrt(d2);
         float cosL = dot(n, l);
         if (cosL <= 0.0 || cosV <= 0.0) continue;
+        float arriving = cosL / d2 * spotFalloff(i, l) * distribution(i, l);
+        if (metal) {
+            float alpha = max(r * r, 1e-4);
+            vec3 h = normalize(l + v);
+            float lobe = ggxD(max(dot(n, h), 0.0), alpha)
+                       / ((1.0 + smithLambda(cosL, alpha) + smithLambda(cosV, alpha))
+                          * 4.0 * cosL * cosV);
+            vec3 fresnel = metalF0 + (1.0 - metalF0) * pow(1.0 - max(dot(v, h), 0.0), 5.0);
+            radiance += fresnel * lobe * arriving * lightIntensity[i];
+            scotopic += dot(lightRodWeights[i], fresnel) * lobe * arriving * lightScotopic[i];
+            continue;
+        }
         float kd = coated ? (1.0 - coatR(cosL)) * viewOut : 1.0;
         vec3 f = lightsimBRDF(n, v, l, albedo, r, ior);   // albedo / PI + specular
         float specular = f.g - albedo.g / PI;
-        float arriving = cosL / d2 * spotFalloff(i, l) * distribution(i, l);
         radiance += (albedo / PI * kd + vec3(specular)) * arriving * lightIntensity[i];
         scotopic += (dot(lightRodWeights[i], albedo) / PI * kd + specular) * arriving
                   * lightScotopic[i];
     }
     if (bakedLight && cosV > 0.0) {  // the bounced light, the sky and the sun: diffuse
         vec4 e = back ? vIrradianceBack : vIrradiance;
-        float kd = coated ? (1.0 - coatExternal) * viewOut : 1.0;
-        radiance += albedo / PI * kd * e.rgb;
-        scotopic += dot(bakedRodWeights, albedo) / PI * kd * e.a;
+        // a metal reflects its F0 of the baked light as if it came from everywhere alike
+        vec3 reflecting = metal ? metalF0 : albedo * (coated ? (1.0 - coatExternal) * viewOut
+                                                              : 1.0);
+        radiance += reflecting / PI * e.rgb;
+        scotopic += dot(bakedRodWeights, reflecting) / PI * e.a;
     }
     // cd/m^2 (and scotopic cd/m^2): tone-map before display
     fragColor = vec4(radiance, scotopicAlpha ? scotopic : 1.0);
@@ -359,7 +374,8 @@ function luminaireUniforms(THREE, lights) {{
 }}
 
 // options: albedoMap (linear), normalMap, roughnessMap (G), roughness (1), ior (1.55),
-// coat (false) with coatReflectance (32 values), coatInternal and coatExternal, lights:
+// coat (false) with coatReflectance (32 values), coatInternal and coatExternal, metalF0 (none: a
+// metal of that normal-incidence reflectance, no diffuse, Schlick's Fresnel), lights:
 // [{{position: [x, y, z] m, intensity: [r, g, b] cd, scotopic: scotopic cd, rodWeights: [r, g,
 // b], for a spot axis: [x, y, z] and cone: [cutoff, beam] half-angles in radians, for a
 // luminaire distribution: 73 rows (C 0..360 by 5 deg) of 181 values (gamma 0..180 by 1 deg) of
@@ -382,6 +398,8 @@ export function lightsimUniforms(THREE, options) {{
     coatReflectance: {{value: options.coatReflectance || Array(32).fill(0)}},
     coatInternal: {{value: options.coatInternal ?? 0.0}},
     coatExternal: {{value: options.coatExternal ?? 0.0}},
+    metal: {{value: Boolean(options.metalF0)}},
+    metalF0: {{value: new THREE.Vector3(...(options.metalF0 || [0, 0, 0]))}},
     bakedLight: {{value: Boolean(options.bakedLight)}},
     bakedRodWeights: {{value: new THREE.Vector3(...(options.bakedRodWeights || [0, 0, 0]))}},
     scotopicAlpha: {{value: Boolean(options.scotopicAlpha)}},

@@ -53,7 +53,8 @@ def builtin_candidate(info, translation, width, height, diffuse_model="reference
     gbuffer = render_gbuffer(info, translation, width * k, height * k)
     lights = scene_point_lights(info)
     image = shade(gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.roughness,
-                  gbuffer.ior, gbuffer.camera_position, lights, diffuse_model, fresnel)
+                  gbuffer.ior, gbuffer.camera_position, lights, diffuse_model, fresnel,
+                  gbuffer.metal_f0)
     image = np.where(np.isfinite(image), image, 0.0)
     return image.reshape(height, k, width, k, 3).mean(axis=(1, 3))
 

@@ -149,7 +149,8 @@ function start() {
           normalMap: entry.normalMap ? texture(entry.normalMap, false, manager) : null,
           roughness: entry.roughness, ior: entry.ior, coat: entry.coat,
           coatReflectance: entry.coatReflectance, coatInternal: entry.coatInternal,
-          coatExternal: entry.coatExternal, bakedLight: Boolean(hypothesis.baked),
+          coatExternal: entry.coatExternal, metalF0: entry.metalF0 || null,
+          bakedLight: Boolean(hypothesis.baked),
           bakedRodWeights: hypothesis.baked || [0, 0, 0], scotopicAlpha: true,
           lights: hypothesis.lights.slice(0, MAX_LIGHTS)});
         material.side = THREE.DoubleSide;
@@ -358,8 +359,8 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
     Returns
     -------
     dict
-        ``{"hypotheses": [names], "missing": {name: why}, "diffuse": [material paths the
-        viewer shades as diffuse although they are metals], "out": folder}``.
+        ``{"hypotheses": [names], "missing": {name: why}, "metals": [material paths of the
+        layered metals the viewer approximates as plain metals], "out": folder}``.
 
     Raises
     ------
@@ -382,7 +383,7 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
             raise SceneError(f"{variant_set} has no variant {', '.join(unknown)}; it has "
                              f"{', '.join(str(n) for n in names)}", file=str(scene_path))
         names = [n for n in names if n in hypotheses]
-    chosen, hypotheses, missing, camera_view, diffuse = names, {}, {}, None, []
+    chosen, hypotheses, missing, camera_view, metals = names, {}, {}, None, []
     fixed = dict(variants or {})
     for name in chosen:
         variants = {**fixed, variant_set: name} if name else fixed
@@ -397,8 +398,8 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
             continue
         view.display = display_parameters(scene_path, variants, camera)
         camera_view = camera_view or view.camera
-        diffuse += [m["prim"] for m in view.materials if m.get("metal")
-                    and m["prim"] not in diffuse]
+        metals += [m["metal"] for m in view.materials if m.get("metal")
+                   and m["metal"] not in metals]
         hypotheses[label] = {"glb": base64.b64encode(view.glb).decode("ascii"),
                              "materials": view.materials, "lights": view.lights,
                              "display": view.display, "baked": view.baked_rod_weights,
@@ -418,9 +419,10 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
     note = ("Not in the viewer: " + "; ".join(f"{html.escape(n)} ({html.escape(why)})"
                                               for n, why in missing.items()) + ".") \
         if missing else ""
-    if diffuse:
-        note += (f" {len(diffuse)} surfaces of metal (gilding, corami) are shaded as diffuse "
-                 "in their fallback colour: the viewer has no metals yet.")
+    if metals:
+        note += (f" The layered metals ({', '.join(html.escape(m) for m in metals)}) are "
+                 "shown as plain metals of their normal-incidence colour: their coat's "
+                 "glint is not, and their reflection of the baked light is uniform.")
     with output as stage:
         _bundle(stage)
         (stage / "scenes.js").write_text("window.LIGHTSIM_VIEW = "
@@ -428,5 +430,5 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
         (stage / "index.html").write_text(_PAGE.format(
             title=html.escape(f"{Path(scene_path).name}: lightsim viewer"), options=options,
             width=width, height=height, missing=note))
-    return {"hypotheses": list(hypotheses), "missing": missing, "diffuse": diffuse,
+    return {"hypotheses": list(hypotheses), "missing": missing, "metals": metals,
             "out": str(output.folder)}
