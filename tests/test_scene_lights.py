@@ -90,6 +90,23 @@ def test_the_colour_is_the_entry_s_chromaticity(tmp_path, name):
     np.testing.assert_allclose(authored, expected, atol=2e-3)
 
 
+def _blender_lights(path, tmp_path) -> list:
+    """[name, type, energy, r, g, b] of every light Blender 4.2's USD importer makes of
+    ``path`` (as strings)."""
+    script = tmp_path / "read.py"
+    script.write_text(
+        "import sys, bpy\n"
+        "bpy.ops.wm.read_factory_settings(use_empty=True)\n"
+        "bpy.ops.wm.usd_import(filepath=sys.argv[-1])\n"
+        "for o in bpy.context.scene.objects:\n"
+        "    if o.type == 'LIGHT':\n"
+        "        print('LIGHT', o.name, o.data.type, o.data.energy, *o.data.color)\n")
+    result = subprocess.run([str(BLENDER), str(script), str(path)], capture_output=True,
+                            text=True, timeout=300)
+    assert result.returncode == 0, result.stderr
+    return [line.split()[1:] for line in result.stdout.splitlines() if line.startswith("LIGHT ")]
+
+
 @pytest.mark.skipif(not BLENDER.is_file(), reason="Blender (bpy wheel) is installed by make test")
 def test_blender_imports_each_light_with_the_entry_s_candela_lux_and_colour(tmp_path):
     """Blender 4.2's USD importer makes a SphereLight a point light of power intensity x pi x
@@ -99,19 +116,7 @@ def test_blender_imports_each_light_with_the_entry_s_candela_lux_and_colour(tmp_
     light with its lux; an entry given by its flux comes in with power x luminance = flux."""
     names = SPHERES + DISTANT
     _stage(tmp_path / "lights.usda", names)
-    script = tmp_path / "read.py"
-    script.write_text(
-        "import sys, bpy\n"
-        "bpy.ops.wm.read_factory_settings(use_empty=True)\n"
-        "bpy.ops.wm.usd_import(filepath=sys.argv[-1])\n"
-        "for o in bpy.context.scene.objects:\n"
-        "    if o.type == 'LIGHT':\n"
-        "        print('LIGHT', o.name, o.data.type, o.data.energy, *o.data.color)\n")
-    result = subprocess.run([str(BLENDER), str(script), str(tmp_path / "lights.usda")],
-                            capture_output=True, text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    lights = {line.split()[1]: line.split()[2:] for line in result.stdout.splitlines()
-              if line.startswith("LIGHT ")}
+    lights = {name: rest for name, *rest in _blender_lights(tmp_path / "lights.usda", tmp_path)}
     assert len(lights) == len(names)
     for k, name in enumerate(names):
         kind, energy, *rgb = lights[f"L{k}"]
@@ -146,19 +151,8 @@ def test_blender_lights_the_camerino_by_its_candles(tmp_path):
         f'    subLayers = [@{DEFAULT_SCENE}@]\n)\n\n'
         'over "Camerino" (\n    variants = {\n        string lighting = "night_candles"\n    }\n)\n'
         '{\n}\n')
-    script = tmp_path / "read.py"
-    script.write_text(
-        "import sys, bpy\n"
-        "bpy.ops.wm.read_factory_settings(use_empty=True)\n"
-        "bpy.ops.wm.usd_import(filepath=sys.argv[-1])\n"
-        "for o in bpy.context.scene.objects:\n"
-        "    if o.type == 'LIGHT':\n"
-        "        print('LIGHT', o.name, o.data.type, o.data.energy, *o.data.color)\n")
-    result = subprocess.run([str(BLENDER), str(script), str(wrapper)], capture_output=True,
-                            text=True, timeout=300)
-    assert result.returncode == 0, result.stderr
-    lights = [line.split()[1:] for line in result.stdout.splitlines()
-              if line.startswith("LIGHT ") and not line.split()[1].startswith("Portal")]
+    lights = [light for light in _blender_lights(wrapper, tmp_path)
+              if not light[0].startswith("Portal")]
     assert len(lights) == 6, lights
     candle = abacus.get("candle/beeswax")
     expected = np.array(usdlux_colour(candle))

@@ -130,6 +130,20 @@ def test_without_webgl_the_viewer_says_so(viewer, tmp_path):
         browser.quit()
 
 
+def _inside_the_spots(gbuffer, variants) -> np.ndarray:
+    """(H, W) pixels inside every spot's cone (95 % of its cutoff): the numpy shader has no
+    cones, so only there is its light the viewer's."""
+    from lightsim.view.export import export_view
+
+    inside = np.ones(gbuffer.position.shape[:2], bool)
+    for spot in export_view(CAMERINO, variants, CAMERA).lights:
+        towards = np.nan_to_num(gbuffer.position) - np.asarray(spot["position"])
+        towards /= np.maximum(np.linalg.norm(towards, axis=2, keepdims=True), 1e-9)
+        inside &= np.arccos(np.clip(towards @ np.asarray(spot["axis"]), -1, 1)) \
+            < 0.95 * spot["cone"][0]
+    return inside
+
+
 def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
     """The viewer's radiance (its float target, before tone mapping) against
     :func:`lightsim.validate.shader.shade` (its coat model, the viewer's) on the path tracer's
@@ -165,13 +179,7 @@ def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
     flat = generic_filter(albedo, np.ptp, size=5) < 1e-4
     ours, truth = radiance.sum(axis=2), expected.sum(axis=2)
     lit = flat & np.isfinite(truth) & (truth > 0.05 * np.nanmax(truth))
-    from lightsim.view.export import export_view
-
-    for spot in export_view(CAMERINO, {"lighting": "museum_led", **ROOM}, CAMERA).lights:
-        towards = np.nan_to_num(gbuffer.position) - np.asarray(spot["position"])
-        towards /= np.maximum(np.linalg.norm(towards, axis=2, keepdims=True), 1e-9)
-        lit &= np.arccos(np.clip(towards @ np.asarray(spot["axis"]), -1, 1)) \
-            < 0.95 * spot["cone"][0]                    # inside every spot's cone
+    lit &= _inside_the_spots(gbuffer, {"lighting": "museum_led", **ROOM})
     ratio = ours[lit] / truth[lit]
     assert lit.sum() > 200
     # measured: median 1.00001, 5th to 95th percentile 0.9998 to 1.0001
@@ -217,13 +225,7 @@ def test_the_viewers_metals_are_the_reference_shaders(tmp_path):
     flat = (generic_filter(normal_z, np.ptp, size=5) < 0.01) & metal   # the embossing mipmapped
     ours, truth = radiance.sum(axis=2), expected.sum(axis=2)
     lit = flat & np.isfinite(truth) & (truth > 1e-3 * np.nanmax(np.where(metal, truth, 0)))
-    from lightsim.view.export import export_view
-
-    for spot in export_view(CAMERINO, {"lighting": "museum_led"}, CAMERA).lights:
-        towards = np.nan_to_num(gbuffer.position) - np.asarray(spot["position"])
-        towards /= np.maximum(np.linalg.norm(towards, axis=2, keepdims=True), 1e-9)
-        lit &= np.arccos(np.clip(towards @ np.asarray(spot["axis"]), -1, 1)) \
-            < 0.95 * spot["cone"][0]                    # inside every spot's cone
+    lit &= _inside_the_spots(gbuffer, {"lighting": "museum_led"})
     ratio = ours[lit] / truth[lit]
     assert lit.sum() > 100, (lit.sum(), flat.sum(), metal.sum())
     # measured: 774 pixels, median 0.99977, 90 % within 0.16 %
