@@ -28,7 +28,6 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 CAMERA = "/Camerino/Cameras/Room"
-ROOM = {"walls": "plaster"}     # the viewer has no metals yet: the room without its corami
 
 
 def main():
@@ -43,7 +42,11 @@ def main():
     parser.add_argument("--spp", type=int, default=256)
     parser.add_argument("--bake-spp", type=int, default=BAKE_SPP)
     parser.add_argument("--hypothesis", action="append")
+    parser.add_argument("--walls", default="plaster",
+                        help="the walls' variant: plaster (the README's figures) or corami, "
+                             "which the viewer shows as plain metals")
     args = parser.parse_args()
+    room = {"walls": args.walls}
     scene = ROOT / "scenes" / "camerino.usda"
     settings = ValidationSettings(spp=args.spp, resolution=args.resolution)
     print("hypothesis | candidate | truth | CIEDE2000 mean | p95 | HDR-FLIP | luminance ratio "
@@ -53,11 +56,11 @@ def main():
         t0 = time.perf_counter()
         result = write_viewer(scene, folder / "viewer", camera=CAMERA, size=args.resolution,
                               bake={"spp": args.bake_spp}, hypotheses=args.hypothesis,
-                              variants=ROOM)
+                              variants=room)
         print(f"viewer written in {time.perf_counter() - t0:.0f} s "
               f"({len(result['hypotheses'])} hypotheses, bake {args.bake_spp} rays a vertex)")
         for hypothesis in result["hypotheses"]:
-            variants = {"lighting": hypothesis, **ROOM}
+            variants = {"lighting": hypothesis, **room}
             candidates = []
             for baked in (True,) if hypothesis.startswith("day") else (False, True):
                 [exr] = snapshot_viewer(folder / "viewer", folder / f"snapshots_{baked}",
