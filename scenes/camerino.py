@@ -200,8 +200,6 @@ def _painting(stage, root, name, spec, looks, frames, asset=None):
     prim.CreateAttribute("lightsim:sizeEvidence", Sdf.ValueTypeNames.Token).Set(spec["size"])
     prim.CreateAttribute("lightsim:sizeSource", Sdf.ValueTypeNames.String).Set(
         spec["size_source"])
-    prim.CreateAttribute("lightsim:placementEvidence", Sdf.ValueTypeNames.Token).Set(
-        "hypothetical")
     mark(prim, "documented", "in the camerino in 1572 (inventory, Borgia 2008); "
          + PLACEMENT_SOURCE)
     cw, ch = (v / 1000.0 for v in spec["canvas_mm"])

@@ -94,8 +94,8 @@ def test_normal_incidence_albedo_is_the_closed_form(mi, coat_ior, t0, wavelength
 
 def test_bare_silver_reflects_its_published_fraction(mi):
     """Silver at normal incidence from its complex index: 0.96 at 550 nm and 0.92 at 450 nm
-    (the luxpop table Mitsuba ships; Johnson and Christy's n, k give 0.98 and 0.96), and the
-    model without a coat is Mitsuba's own rough conductor of that index."""
+    (the luxpop table Mitsuba ships), and the model without a coat is Mitsuba's own rough
+    conductor of that index."""
     from lightsim.mitsuba.coated_conductor import coated_conductor_dict
 
     bare = mi.load_dict(coated_conductor_dict("Ag", 0.001, 1.0))

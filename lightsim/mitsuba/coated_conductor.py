@@ -13,11 +13,11 @@ For outside directions ``wi``, ``wo`` and their refractions ``wi'``, ``wo'``:
 (the ``1/eta^2`` is the solid-angle compression of the refraction, which makes the irradiance
 on the base equal the transmitted irradiance). Light reflected back down by the coat's inside
 is not followed (the model's one approximation: at normal incidence it loses
-``F (1 - F) R_base T0^4 / (1 - F R_base T0^2)`` of the albedo, 3 % for silver under a clear
-coat of index 1.5). With ``eta`` 1 and ``T0`` 1 it is the base alone.
+``F (1 - F)^2 R_base^2 T0^4 / (1 - F R_base T0^2)`` of the albedo, the rest of the geometric
+series of inter-reflections; 3 % for silver under a clear coat of index 1.5). With ``eta`` 1 and ``T0`` 1 it is the base alone.
 
-The metal's index is Mitsuba's own table (``mitsuba/data/ior/<metal>.eta.spd`` and ``.k.spd``,
-so the base is Mitsuba's ``roughconductor``.
+The metal's index is Mitsuba's own table (``mitsuba/data/ior/<metal>.eta.spd`` and ``.k.spd``),
+and the base is Mitsuba's ``roughconductor``.
 
 References
 ----------
@@ -34,15 +34,11 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["PLUGIN", "METALS", "metal_index", "register", "coated_conductor_dict",
+__all__ = ["PLUGIN", "metal_index", "register", "coated_conductor_dict",
            "normal_incidence_reflectance"]
 
 PLUGIN = "lightsim_coated_conductor"
 """The Mitsuba plugin name this module registers."""
-
-METALS = ("Ag", "Au", "Cu", "Al")
-"""Metals the scenes use (any name with a table in Mitsuba's ``data/ior`` works)."""
-
 
 @lru_cache(maxsize=None)
 def metal_index(metal: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -82,9 +78,8 @@ def normal_incidence_reflectance(metal: str, coat_ior: float = 1.0,
 
 
 def _regular(wavelengths, values) -> dict:
-    """A Mitsuba ``regular`` spectrum on 360-830 nm, 1 nm. (An ``irregular`` spectrum on the
-    table's own nodes gave a rough conductor 12 % less albedo at GGX alpha 0.3 in Mitsuba
-    3.9.1's llvm variant, and the right one at alpha 0.001.)"""
+    """A Mitsuba ``regular`` spectrum on 360-830 nm, 1 nm: the table resampled onto the
+    wavelengths lightsim renders."""
     grid = np.arange(360.0, 831.0, 1.0)
     return {"type": "regular", "wavelength_min": 360.0, "wavelength_max": 830.0,
             "values": ", ".join(f"{v:.6f}" for v in np.interp(grid, wavelengths, values))}

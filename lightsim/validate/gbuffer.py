@@ -56,10 +56,11 @@ def _surface(materials, stage, prim_path: str):
     albedo = texture if texture is not None else np.asarray(diffuse, dtype=np.float64)
     normals = materials.normal_texture(surface)
     normal_map = None if normals is None else normals[1]
-    metal = material.GetPrim().GetAttribute("lightsim:roughness")
-    if material.GetPrim().HasAttribute("lightsim:bsdf") and metal and metal.HasValue():
+    metal_roughness = material.GetPrim().GetAttribute("lightsim:roughness")
+    if material.GetPrim().HasAttribute("lightsim:bsdf") and metal_roughness and \
+            metal_roughness.HasValue():
         f0 = np.asarray(diffuse, dtype=np.float64)[:3]
-        return albedo, float(metal.Get()), float(ior), normal_map, f0
+        return albedo, float(metal_roughness.Get()), float(ior), normal_map, f0
     return albedo, float(roughness), float(ior), normal_map, None
 
 

@@ -189,7 +189,8 @@ def shade(position, normal, albedo, roughness, ior, camera_position, lights,
         eta = np.asarray(ior, dtype=np.float64)
         f = fresnel_dielectric(cos_vh, eta) if fresnel else np.ones_like(cos_vh)
         g2 = 1.0 / (1.0 + smith_lambda(cos_l, alpha) + smith_lambda(cos_v, alpha))
-        specular = ggx_distribution(cos_h, alpha) * g2 * f / np.maximum(4 * cos_l * cos_v, 1e-7)
+        lobe = ggx_distribution(cos_h, alpha) * g2 / np.maximum(4 * cos_l * cos_v, 1e-7)
+        specular = lobe * f
         kd = np.ones_like(cos_l)
         eta_map = np.broadcast_to(eta, cos_l.shape)
         alpha_map = np.broadcast_to(alpha, cos_l.shape)
@@ -201,7 +202,6 @@ def shade(position, normal, albedo, roughness, ior, camera_position, lights,
         brdf = albedo / np.pi * kd[..., None] + specular[..., None]
         if metal_f0 is not None:
             metal = np.isfinite(metal_f0[..., 0])
-            lobe = ggx_distribution(cos_h, alpha) * g2 / np.maximum(4 * cos_l * cos_v, 1e-7)
             conductor = fresnel_schlick(cos_vh, np.nan_to_num(metal_f0)) * lobe[..., None]
             brdf = np.where(metal[..., None], conductor, brdf)
         irradiance = np.where(lit, cos_l / distance2, 0.0)

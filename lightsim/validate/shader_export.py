@@ -45,14 +45,18 @@ float smithLambda(float cosT, float alpha) {
     return 0.5 * (-1.0 + sqrt(1.0 + alpha * alpha * (1.0 - c2) / c2));
 }
 
-vec3 lightsimBRDF(vec3 n, vec3 v, vec3 l, vec3 albedo, float roughness, float ior) {
+// D G2 / (4 cosL cosV): the GGX lobe without its Fresnel (cosL, cosV > 0)
+float ggxLobe(vec3 n, vec3 v, vec3 l, float roughness) {
     float cosL = dot(n, l), cosV = dot(n, v);
-    if (cosL <= 0.0 || cosV <= 0.0) return vec3(0.0);
     float alpha = max(roughness * roughness, 1e-4);
-    vec3 h = normalize(l + v);
     float g2 = 1.0 / (1.0 + smithLambda(cosL, alpha) + smithLambda(cosV, alpha));
-    float spec = ggxD(max(dot(n, h), 0.0), alpha) * g2
-               * fresnelDielectric(max(dot(v, h), 0.0), ior) / (4.0 * cosL * cosV);
+    return ggxD(max(dot(n, normalize(l + v)), 0.0), alpha) * g2 / (4.0 * cosL * cosV);
+}
+
+vec3 lightsimBRDF(vec3 n, vec3 v, vec3 l, vec3 albedo, float roughness, float ior) {
+    if (dot(n, l) <= 0.0 || dot(n, v) <= 0.0) return vec3(0.0);
+    float spec = ggxLobe(n, v, l, roughness)
+               * fresnelDielectric(max(dot(v, normalize(l + v)), 0.0), ior);
     return albedo / PI + vec3(spec);
 }
 """
@@ -294,12 +298,9 @@ void main() {
         if (cosL <= 0.0 || cosV <= 0.0) continue;
         float arriving = cosL / d2 * spotFalloff(i, l) * distribution(i, l);
         if (metal) {
-            float alpha = max(r * r, 1e-4);
-            vec3 h = normalize(l + v);
-            float lobe = ggxD(max(dot(n, h), 0.0), alpha)
-                       / ((1.0 + smithLambda(cosL, alpha) + smithLambda(cosV, alpha))
-                          * 4.0 * cosL * cosV);
-            vec3 fresnel = metalF0 + (1.0 - metalF0) * pow(1.0 - max(dot(v, h), 0.0), 5.0);
+            float lobe = ggxLobe(n, v, l, r);
+            float cosVH = max(dot(v, normalize(l + v)), 0.0);
+            vec3 fresnel = metalF0 + (1.0 - metalF0) * pow(1.0 - cosVH, 5.0);
             radiance += fresnel * lobe * arriving * lightIntensity[i];
             scotopic += dot(lightRodWeights[i], fresnel) * lobe * arriving * lightScotopic[i];
             continue;
