@@ -206,6 +206,7 @@ def test_the_viewers_metals_are_the_reference_shaders(tmp_path):
     out = tmp_path / "viewer"
     result = write_viewer(CAMERINO, out, camera=CAMERA, size=SIZE, hypotheses=["museum_led"])
     assert "/Camerino/Looks/Walls" in result["metals"]
+    assert len(set(result["metals"])) == len(result["metals"])      # each said once
     browser = headless_chromium(tmp_path / "profile", "400,300")
     try:
         _open(browser, out)

@@ -398,8 +398,8 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
             continue
         view.display = display_parameters(scene_path, variants, camera)
         camera_view = camera_view or view.camera
-        metals += [m["metal"] for m in view.materials if m.get("metal")
-                   and m["metal"] not in metals]
+        metals = list(dict.fromkeys(metals + [m["metal"] for m in view.materials
+                                              if m.get("metal")]))
         hypotheses[label] = {"glb": base64.b64encode(view.glb).decode("ascii"),
                              "materials": view.materials, "lights": view.lights,
                              "display": view.display, "baked": view.baked_rod_weights,
