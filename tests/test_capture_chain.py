@@ -64,9 +64,11 @@ def test_the_captured_painting_in_the_camerino_looks_like_the_true_one(chain, tm
                                                                       lighting):
     """The captured asset and the asset made from the true maps, hung in Alfonso's frame and
     rendered from the painting camera (64 spp, the same seed): CIEDE2000 between the two
-    renders' 6 x 6 pixel block means over the painting, mean below 1.5 (measured 0.82 by day,
-    0.33 by candlelight; two renders of the true asset with different seeds differ by 1.93 and
-    0.65: Monte Carlo noise, not the capture, sets that floor)."""
+    renders' 6 x 6 pixel block means over the painting, mean below 1.5 (measured 0.87 by day,
+    0.40 by candlelight; two renders of the true asset with different seeds differ by 1.96 and
+    0.74: Monte Carlo noise, not the capture, sets that floor). The walls are plaster: the
+    corami's varnish mirrors the candle flames onto the panel, light that only BSDF sampling
+    finds, and those few bright paths raise the seed-to-seed floor by candlelight to 2.74."""
     from capture_pipeline.asset.painting import write_painting_asset
     from capture_pipeline.colour.ciede2000 import delta_E_CIE2000
     from lightsim.render import RenderSettings, render_channels
@@ -84,7 +86,7 @@ def test_the_captured_painting_in_the_camerino_looks_like_the_true_one(chain, tm
         scene = scene_dir / f"{name}.usda"
         assert main(["scene", "build", "--out", str(scene), "--asset",
                      f"Alfonso=./assets/{name}/painting.usda"]) == 0
-        channels, _ = render_channels(scene, {"lighting": lighting},
+        channels, _ = render_channels(scene, {"lighting": lighting, "walls": "plaster"},
                                       "/Camerino/Cameras/PaintingDetail",
                                       RenderSettings(spp=64, pass_spp=64, resolution=(96, 64),
                                                      seed=1), vision=False)

@@ -157,6 +157,47 @@ def test_sampling_agrees_with_the_integrated_eval(mi, theta):
                                         rel=0.01)
 
 
+def test_a_tinted_film_without_an_interface_is_finite_at_grazing_angles(mi):
+    """A coat of index 1 that absorbs (a tinted film, no interface): eval and pdf finite over
+    the whole sphere of directions, grazing ones included, and equal to the bare metal times
+    T0^(1/cos wi + 1/cos wo) (no refraction). Before the fix, 1/cos of a grazing ray was
+    infinite, log(1) * inf a NaN, and one such pixel made a render's mean NaN."""
+    import drjit as dr
+
+    from lightsim.mitsuba.coated_conductor import coated_conductor_dict
+
+    t0, n = 0.7, 200_000
+    film = mi.load_dict({"type": "twosided", "bsdf": coated_conductor_dict(
+        "Ag", 0.0625, 1.0, {"type": "uniform", "value": t0})})
+    bare = mi.load_dict({"type": "twosided", "bsdf": coated_conductor_dict("Ag", 0.0625, 1.0)})
+    rng = np.random.default_rng(5)
+
+    def directions():
+        v = rng.normal(size=(n, 3))
+        v[: n // 10, 2] = rng.uniform(-1e-6, 1e-6, n // 10)       # grazing
+        v /= np.linalg.norm(v, axis=1)[:, None]
+        return v
+
+    wi, wo = directions(), directions()
+    si = dr.zeros(mi.SurfaceInteraction3f, n)
+    si.wi = mi.Vector3f(*wi.T.astype(np.float32))
+    si.wavelengths = mi.Spectrum(*[550.0] * 4)
+    si.n = mi.Normal3f(0.0, 0.0, 1.0)
+    si.sh_frame = mi.Frame3f(si.n)
+    ctx = mi.BSDFContext()
+    value, pdf = (np.array(a) for a in film.eval_pdf(ctx, si, mi.Vector3f(*wo.T.astype(
+        np.float32))))
+    assert np.isfinite(value).all() and np.isfinite(pdf).all()
+    sample, weight = film.sample(ctx, si, mi.Float(rng.random(n).astype(np.float32)),
+                                 mi.Point2f(*rng.random((2, n)).astype(np.float32)))
+    assert np.isfinite(np.array(weight)).all() and np.isfinite(np.array(sample.pdf)).all()
+    reference = np.array(bare.eval(ctx, si, mi.Vector3f(*wo.T.astype(np.float32))))[0]
+    same_side = (wi[:, 2] * wo[:, 2] > 0) & (np.abs(wi[:, 2]) > 0.05) & (np.abs(wo[:, 2]) > 0.05)
+    expected = reference * t0 ** (1 / np.abs(wi[:, 2]) + 1 / np.abs(wo[:, 2]))
+    lit = same_side & (expected > 1e-3)
+    np.testing.assert_allclose(value[0][lit], expected[lit], rtol=2e-3)
+
+
 def test_the_corami_have_golds_colour_and_the_fallbacks_are_the_models(mi):
     """Silver under the corami's varnish has gold's chromaticity at normal incidence (what
     the technique imitated; within 0.003 in CIE xy), and each layered metal's

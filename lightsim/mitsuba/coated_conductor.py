@@ -127,14 +127,18 @@ def _plugin_class(mi):
             cos_theta = mi.Frame3f.cos_theta(w)
             fresnel = mi.fresnel(cos_theta, self.eta)[0] if self.eta > 1.0 else mi.Float(0.0)
             inv = 1.0 / self.eta
-            cos_in = dr.safe_sqrt(1.0 - (1.0 - cos_theta * cos_theta) * inv * inv)
+            # cos'^2 = 1 - (1 - cos^2) / eta^2, arranged to be exact for eta 1 at grazing angles
+            cos_in = dr.safe_sqrt(self.eta * self.eta - 1.0 + cos_theta * cos_theta) * inv
             return mi.Vector3f(w.x * inv, w.y * inv, cos_in), fresnel
 
         def _attenuation(self, si, cos_in_i, cos_in_o, active):
             if self.transmittance is None:
                 return mi.Spectrum(1.0)
             t0 = dr.clip(self.transmittance.eval(si, active), 1e-6, 1.0)
-            return dr.exp(dr.log(t0) * (dr.rcp(cos_in_i) + dr.rcp(cos_in_o)))
+            # the cosines bounded away from 0: without a coat (eta 1) a grazing ray's 1/cos is
+            # infinite and log(1) * inf a NaN
+            path = dr.rcp(dr.maximum(cos_in_i, 1e-4)) + dr.rcp(dr.maximum(cos_in_o, 1e-4))
+            return dr.exp(dr.log(t0) * path)
 
         def sample(self, ctx, si, sample1, sample2, active=True):
             active = active & (mi.Frame3f.cos_theta(si.wi) > 0)
@@ -146,10 +150,10 @@ def _plugin_class(mi):
                 ctx, inner, dr.clip((sample1 - f_i) / (1.0 - f_i), 0.0, 0.999999), sample2,
                 active & ~mirror)
             cos_in_o = mi.Frame3f.cos_theta(base.wo)
-            sin2_out = (1.0 - cos_in_o * cos_in_o) * self.eta * self.eta
-            leaves = (sin2_out < 1.0) & (cos_in_o > 0) & (base.pdf > 0)
-            wo = mi.Vector3f(base.wo.x * self.eta, base.wo.y * self.eta,
-                             dr.safe_sqrt(1.0 - sin2_out))
+            eta2 = self.eta * self.eta
+            cos2_out = 1.0 - eta2 + eta2 * cos_in_o * cos_in_o   # < 0: reflected inside the coat
+            leaves = (cos2_out > 0.0) & (cos_in_o > 0) & (base.pdf > 0)
+            wo = mi.Vector3f(base.wo.x * self.eta, base.wo.y * self.eta, dr.safe_sqrt(cos2_out))
             cos_o = mi.Frame3f.cos_theta(wo)
             f_o = mi.fresnel(cos_o, self.eta)[0] if self.eta > 1.0 else mi.Float(0.0)
             bs = dr.zeros(mi.BSDFSample3f)
@@ -164,6 +168,7 @@ def _plugin_class(mi):
                 si, wi_in.z, cos_in_o, active & ~mirror & leaves)
             weight = dr.select(mirror, mi.Spectrum(1.0), weight)
             ok = active & (mirror | leaves)
+            bs.pdf = dr.select(ok, bs.pdf, 0.0)      # a base sample below the surface: NaN
             return bs, dr.select(ok, weight, 0.0)
 
         def eval_pdf(self, ctx, si, wo, active=True):
@@ -174,7 +179,8 @@ def _plugin_class(mi):
             inner = mi.SurfaceInteraction3f(si)
             inner.wi = wi_in
             value, pdf = self.base.eval_pdf(ctx, inner, wo_in, active)
-            jacobian = cos_o / (self.eta * self.eta * wo_in.z)     # d omega' / d omega
+            # d omega' / d omega
+            jacobian = cos_o / (self.eta * self.eta * dr.maximum(wo_in.z, 1e-8))
             value = value * (1.0 - f_i) * (1.0 - f_o) * jacobian * self._attenuation(
                 si, wi_in.z, wo_in.z, active)
             return dr.select(active, value, 0.0), dr.select(active, pdf * (1.0 - f_i) * jacobian,
