@@ -330,17 +330,21 @@ def smooth_coplanar(points: np.ndarray, normals: np.ndarray, values: np.ndarray,
 
     if sigma_m <= 0 or len(points) < 2:
         return values
-    tree = cKDTree(points)
-    out = np.empty_like(values)
-    for i, neighbours in enumerate(tree.query_ball_point(points, 2.5 * sigma_m)):
-        neighbours = np.asarray(neighbours)
-        offset = points[neighbours] - points[i]
-        same = (normals[neighbours] @ normals[i] > 0.9) & (np.abs(offset @ normals[i])
-                                                           < plane_m)
-        chosen = neighbours[same]
-        w = np.exp(-0.5 * np.sum(offset[same] ** 2, axis=1) / sigma_m**2)
-        out[i] = w @ values[chosen] / w.sum()
-    return out
+    pairs = cKDTree(points).query_pairs(2.5 * sigma_m, output_type="ndarray")
+    count = len(points)
+    # every directed pair (i, j), i's own point included: the plane test is i's tangent plane
+    i = np.concatenate([pairs[:, 0], pairs[:, 1], np.arange(count)])
+    j = np.concatenate([pairs[:, 1], pairs[:, 0], np.arange(count)])
+    offset = points[j] - points[i]
+    same = (np.einsum("ij,ij->i", normals[j], normals[i]) > 0.9) & (
+        np.abs(np.einsum("ij,ij->i", offset, normals[i])) < plane_m)
+    i, j, offset = i[same], j[same], offset[same]
+    w = np.exp(-0.5 * np.einsum("ij,ij->i", offset, offset) / sigma_m**2)
+    total = np.bincount(i, weights=w, minlength=count)
+    values = np.asarray(values)
+    out = np.stack([np.bincount(i, weights=w * values[j, c], minlength=count)
+                    for c in range(values.shape[1])], axis=1)
+    return (out / total[:, None]).astype(values.dtype, copy=False)
 
 
 def inset_points(vertices: np.ndarray, faces: np.ndarray, step_m: float = INSET_M
