@@ -64,7 +64,8 @@ demo: bootstrap
 	$(BIN)/lightsim tonemap $(DEMO_OUT)/camerino_panel__lighting-night_candles.exr \
 		--out $(DEMO_OUT)/visitor_panel_night_candles.png --force
 	# The real-time viewer of the same room by day and by candlelight (a light bake of 32 rays a
-	# vertex for time; lightsim view's default is 128), with plaster walls: it has no metals yet.
+	# vertex for time; lightsim view's default is 128), with plaster walls: it shows the corami as
+	# plain metals, its median luminance 1.36x the path tracer's (README, Metals in the viewer).
 	$(BIN)/lightsim view scenes/camerino.usda --out $(DEMO_OUT)/viewer --camera $(DEMO_CAMERA) \
 		--hypothesis day --hypothesis night_candles --variant walls=plaster --bake-spp 32 --force
 	@echo "demo outputs in $(DEMO_OUT)/:" && ls -1 $(DEMO_OUT)

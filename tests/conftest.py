@@ -1,7 +1,8 @@
 """Reference data (``../shared/data``): tests that read it carry ``@pytest.mark.data(PATH)``.
 
 Without the data they are skipped, and only they; with ``LIGHTSIM_REQUIRE_DATA=1`` (set by
-``.ci/run``) a missing data folder fails them instead, so CI cannot pass by skipping.
+``.ci/run`` wherever ``../shared/data`` exists) a missing data folder fails
+them instead, so CI cannot pass by skipping.
 """
 
 import os

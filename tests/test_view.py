@@ -19,7 +19,7 @@ CAMERA = "/Camerino/Cameras/Visitor"
 SIZE = (320, 180)
 HYPOTHESES = ["museum_led", "night_candles", "day"]
 BAKE = {"spp": 16, "edge_m": 0.4}      # coarser than lightsim view's default, for time
-ROOM = {"walls": "plaster"}   # the viewer has no metals: the room without its gilded leather
+ROOM = {"walls": "plaster"}   # the corami, shown as plain metals, have their own test
 
 
 @pytest.fixture(scope="module")
