@@ -11,7 +11,7 @@ multiple importance sampling (``interior``) and with the connection alone (``no 
 Mean luminances show that all estimate the same image.
 
 Run: ``.venv/bin/python benchmarks/daylight_portals.py [--spp 8] [--passes 8]
-[--camera Visitor|Room]``.
+[--camera Visitor|Room] [--walls corami|plaster]`` (the walls' variant: the corami by default).
 """
 
 from __future__ import annotations
@@ -52,6 +52,7 @@ def main():
     parser.add_argument("--spp", type=int, default=8)
     parser.add_argument("--passes", type=int, default=8)
     parser.add_argument("--camera", choices=sorted(WALLS), default="Visitor")
+    parser.add_argument("--walls", choices=["corami", "plaster"], default="corami")
     args = parser.parse_args()
 
     from lightsim.mitsuba.interior import assemble, daylight_from_emitter, interior_integrator
@@ -62,7 +63,8 @@ def main():
     from scenes.camerino import DEFAULT_SCENE
 
     mi, choice = mitsuba()
-    translation = translate_stage(open_stage(DEFAULT_SCENE, {"lighting": "day"}),
+    translation = translate_stage(open_stage(DEFAULT_SCENE, {"lighting": "day",
+                                                            "walls": args.walls}),
                                   f"/Camerino/Cameras/{args.camera}")
     sensor = sensor_dict(translation.camera, 320, 213, args.spp, "box")
     results = {}
@@ -81,8 +83,8 @@ def main():
         scene_dict["sensor"] = sensor
         results[name] = measure(mi, mi.load_dict(scene_dict), integrator, args.spp,
                                 args.passes, LUMINANCE_PER_FILM_Y, WALLS[args.camera])
-    print(f"camerino day, {args.camera} view 320x213, {args.passes} x {args.spp} spp, "
-          f"{choice.variant}")
+    print(f"camerino day, walls {args.walls}, {args.camera} view 320x213, {args.passes} x "
+          f"{args.spp} spp, {choice.variant}")
     print("integrator | seconds | wall cd/m2 | view cd/m2 | wall rel. error | view rel. error"
           " | efficiency")
     for name, r in results.items():

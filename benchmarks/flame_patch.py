@@ -8,7 +8,8 @@ root mean square (fireflies are in the second, not the first). Efficiency is
 1 / (RMS error^2 x seconds). Mean luminances show that all estimate the same image.
 
 Run: ``.venv/bin/python benchmarks/flame_patch.py [--spp 16] [--passes 8]
-[--lighting night_candles|night_oil_lamps|night_torches] [--max-depth -1]``.
+[--lighting night_candles|night_oil_lamps|night_torches] [--max-depth -1]
+[--walls corami|plaster]`` (the walls' variant: the corami, glossy, by default).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ def main():
     parser.add_argument("--passes", type=int, default=8)
     parser.add_argument("--lighting", default="night_candles")
     parser.add_argument("--max-depth", type=int, default=-1)
+    parser.add_argument("--walls", choices=["corami", "plaster"], default="corami")
     args = parser.parse_args()
 
     from lightsim.mitsuba.interior import interior_integrator
@@ -50,7 +52,8 @@ def main():
     from scenes.camerino import DEFAULT_SCENE
 
     mi, choice = mitsuba()
-    translation = translate_stage(open_stage(DEFAULT_SCENE, {"lighting": args.lighting}), CAMERA)
+    translation = translate_stage(open_stage(DEFAULT_SCENE, {"lighting": args.lighting,
+                                                            "walls": args.walls}), CAMERA)
     scene_dict = {**translation.scene,
                   "sensor": sensor_dict(translation.camera, 360, 240, args.spp, "box"),
                   "integrator": {"type": "path", "max_depth": args.max_depth}}
@@ -62,7 +65,8 @@ def main():
             ("interior, flame patch", interior_integrator(args.max_depth, flame_patch=True))):
         results[name] = measure(mi, scene, integrator, args.spp, args.passes,
                                 LUMINANCE_PER_FILM_Y)
-    print(f"camerino {args.lighting}, room view 360x240, {args.passes} x {args.spp} spp, "
+    print(f"camerino {args.lighting}, walls {args.walls}, room view 360x240, {args.passes} x "
+          f"{args.spp} spp, "
           f"max_depth {args.max_depth}, {choice.variant}")
     print("integrator | seconds | wall cd/m2 | view cd/m2 | wall error (median) | "
           "wall error (RMS) | efficiency")

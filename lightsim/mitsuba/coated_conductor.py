@@ -14,7 +14,8 @@ For outside directions ``wi``, ``wo`` and their refractions ``wi'``, ``wo'``:
 on the base equal the transmitted irradiance). Light reflected back down by the coat's inside
 is not followed (the model's one approximation: at normal incidence it loses
 ``F (1 - F)^2 R_base^2 T0^4 / (1 - F R_base T0^2)`` of the albedo, the rest of the geometric
-series of inter-reflections; 3 % for silver under a clear coat of index 1.5). With ``eta`` 1 and ``T0`` 1 it is the base alone.
+series of inter-reflections; 3 % for silver under a clear coat of index 1.5). With ``eta`` 1
+and ``T0`` 1 it is the base alone.
 
 The metal's index is Mitsuba's own table (``mitsuba/data/ior/<metal>.eta.spd`` and ``.k.spd``),
 and the base is Mitsuba's ``roughconductor``.
