@@ -485,7 +485,7 @@ PLASTER_ALBEDO = (0.70, 0.64, 0.55)
 WALLS = {
     "corami": ("documented", "the walls were hung with strips of gilded leather (corami): "
                "silver leaf under a yellow varnish, embossed (reference reconstruction); the "
-               "varnish's colour, the pattern and the 0.6 m panels are assumed"),
+               "varnish's colour and roughness, the pattern and the 0.6 m panels are assumed"),
     "plaster": ("hypothetical", "bare lime plaster, the room without its leather (for "
                 "comparison)"),
 }

@@ -4,11 +4,12 @@ Every material is a UsdPreviewSurface, so any USD client shows it. The metals (t
 silver leaf under a yellow varnish, the frames' gold leaf) are also described physically on the
 Material prim, for lightsim's path tracer (:mod:`lightsim.usd.layered`):
 
-* ``lightsim:bsdf`` = ``"coated_conductor"``: a metal under a smooth, absorbing coat;
+* ``lightsim:bsdf`` = ``"coated_conductor"``: a metal under an absorbing coat;
 * ``lightsim:conductor``: the metal, a name of Mitsuba's complex-index tables (``Ag``, ``Au``);
 * ``lightsim:roughness``: the metal's GGX roughness (``alpha = roughness^2``);
 * ``lightsim:coatIor`` and ``lightsim:coatTransmittance``: the coat's index (1 for none) and its
-  single-pass, normal-incidence transmittance as a linear Rec.709 colour.
+  single-pass, normal-incidence transmittance as a linear Rec.709 colour;
+* ``lightsim:coatRoughness``: the GGX roughness of the coat's surface (0: a mirror).
 
 The UsdPreviewSurface fallback of such a material is ``metallic`` 1 with the model's
 normal-incidence reflectance as its colour (``fallback``, computed by
@@ -24,22 +25,25 @@ METALS = {
     # Silver leaf under a yellow varnish: the coat's colour is chosen so that the coated
     # silver has gold's chromaticity at normal incidence, which is what the technique
     # imitated (hypothetical: no measurement of the camerino's varnish survives).
-    "corami": {"conductor": "Ag", "roughness": 0.25, "coat_ior": 1.52,
+    # The varnish is not a mirror (hand-laid over embossed leather; roughness assumed): its
+    # reflection of a flame is then a glint that light sampling finds, where a mirror's
+    # was light only BSDF sampling finds, fireflies on everything the walls face.
+    "corami": {"conductor": "Ag", "roughness": 0.25, "coat_ior": 1.52, "coat_roughness": 0.15,
                "coat_transmittance": (1.0, 0.88, 0.57), "fallback": (0.92, 0.71, 0.30)},
     # Gold leaf on an oil mordant: no burnishing, so rougher than water gilding.
-    "mordant_gilt": {"conductor": "Au", "roughness": 0.45, "coat_ior": 1.0,
+    "mordant_gilt": {"conductor": "Au", "roughness": 0.45, "coat_ior": 1.0, "coat_roughness": 0.0,
                      "coat_transmittance": (1.0, 1.0, 1.0), "fallback": (1.0, 0.78, 0.34)},
     # Water gilding, burnished: the frames no source describes (hypothetical).
-    "gilt": {"conductor": "Au", "roughness": 0.3, "coat_ior": 1.0,
+    "gilt": {"conductor": "Au", "roughness": 0.3, "coat_ior": 1.0, "coat_roughness": 0.0,
              "coat_transmittance": (1.0, 1.0, 1.0), "fallback": (1.0, 0.78, 0.34)},
 }
-"""Layered metals: conductor, GGX roughness, coat index and transmittance (linear Rec.709),
-and the UsdPreviewSurface colour other clients get."""
+"""Layered metals: conductor, GGX roughness, coat index, coat roughness (GGX, 0 a mirror) and
+transmittance (linear Rec.709), and the UsdPreviewSurface colour other clients get."""
 
 
 def preview_material(stage, path, diffuse=(0.5, 0.5, 0.5), texture=None, roughness=0.5,
                      ior=1.5, metallic=0.0, st_scale=None, normal_texture=None,
-                     clearcoat=0.0):
+                     clearcoat=0.0, clearcoat_roughness=0.0):
     """A UsdPreviewSurface material, optionally with an sRGB diffuse texture and a raw
     tangent-space normal map (both read through one ``st`` reader and transform)."""
     from pxr import Sdf, UsdShade
@@ -52,7 +56,8 @@ def preview_material(stage, path, diffuse=(0.5, 0.5, 0.5), texture=None, roughne
     surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(float(metallic))
     if clearcoat:
         surface.CreateInput("clearcoat", Sdf.ValueTypeNames.Float).Set(float(clearcoat))
-        surface.CreateInput("clearcoatRoughness", Sdf.ValueTypeNames.Float).Set(0.0)
+        surface.CreateInput("clearcoatRoughness", Sdf.ValueTypeNames.Float).Set(
+            float(clearcoat_roughness))
     material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
     if texture is None:
         surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(tuple(diffuse))
@@ -106,12 +111,15 @@ def layered_metal(stage, path, name, normal_texture=None, st_scale=None):
     material = preview_material(stage, path, diffuse=spec["fallback"], metallic=1.0,
                                 roughness=spec["roughness"], ior=spec["coat_ior"] if coated
                                 else 1.5, clearcoat=1.0 if coated else 0.0,
+                                clearcoat_roughness=spec["coat_roughness"],
                                 normal_texture=normal_texture, st_scale=st_scale)
     prim = material.GetPrim()
     prim.CreateAttribute("lightsim:bsdf", Sdf.ValueTypeNames.Token).Set("coated_conductor")
     prim.CreateAttribute("lightsim:conductor", Sdf.ValueTypeNames.Token).Set(spec["conductor"])
     prim.CreateAttribute("lightsim:roughness", Sdf.ValueTypeNames.Float).Set(spec["roughness"])
     prim.CreateAttribute("lightsim:coatIor", Sdf.ValueTypeNames.Float).Set(spec["coat_ior"])
+    prim.CreateAttribute("lightsim:coatRoughness", Sdf.ValueTypeNames.Float).Set(
+        spec["coat_roughness"])
     prim.CreateAttribute("lightsim:coatTransmittance", Sdf.ValueTypeNames.Color3f).Set(
         spec["coat_transmittance"])
     return material

@@ -198,6 +198,64 @@ def test_a_tinted_film_without_an_interface_is_finite_at_grazing_angles(mi):
     np.testing.assert_allclose(value[0][lit], expected[lit], rtol=2e-3)
 
 
+@pytest.mark.parametrize("theta", [0.0, 40.0, 75.0])
+def test_a_rough_coat_tends_to_the_mirror_and_samples_its_own_eval(mi, theta):
+    """A coat of GGX alpha 0.001 reflects what the mirror coat does (the directional albedo
+    within 1e-3); at alpha 0.05 and 0.2 the whole BSDF is glossy, and its mean sample weight is
+    its eval integrated over the hemisphere (within 1 %)."""
+    from lightsim.mitsuba.coated_conductor import coated_conductor_dict
+
+    tint = {"type": "rgb", "value": [1.0, 0.88, 0.57]}
+
+    def bsdf(coat_alpha):
+        return mi.load_dict(coated_conductor_dict("Ag", 0.0625, 1.52, tint, coat_alpha))
+
+    assert _albedo(mi, bsdf(0.001), theta, 550.0, n=400_000) == pytest.approx(
+        _albedo(mi, bsdf(0.0), theta, 550.0, n=400_000), abs=1e-3)
+    for coat_alpha in (0.05, 0.2):
+        rough = bsdf(coat_alpha)
+        assert _albedo(mi, rough, theta, 550.0, n=400_000) == pytest.approx(
+            _integrated_eval(mi, rough, theta, 550.0, n=800), rel=0.01)
+
+
+def test_a_rough_coats_reflection_is_the_ggx_microfacet_formula(mi):
+    """With the base extinguished (T0 1e-6), the eval is the coat's reflection alone: against
+    F(wi.h) D(h) G1(wi) G1(wo) / (4 cos wi) (the cosine included; Trowbridge-Reitz D, Smith
+    G1, Hecht's Fresnel at the half vector), written out here, at random direction pairs."""
+    from lightsim.mitsuba.coated_conductor import coated_conductor_dict
+
+    alpha, eta = 0.1, 1.52
+    coat = mi.load_dict(coated_conductor_dict("Ag", 0.0625, eta, {"type": "uniform",
+                                                                   "value": 1e-6}, alpha))
+    rng = np.random.default_rng(7)
+    n = 2000
+
+    def hemisphere():
+        v = rng.normal(size=(n, 3))
+        v[:, 2] = np.abs(v[:, 2]) + 0.05
+        return v / np.linalg.norm(v, axis=1)[:, None]
+
+    wi, wo = hemisphere(), hemisphere()
+    si = _interaction(mi, 0.0, 550.0, n)
+    si.wi = mi.Vector3f(*wi.T.astype(np.float32))
+    value = np.array(coat.eval(mi.BSDFContext(), si, mi.Vector3f(*wo.T.astype(np.float32))))[0]
+    h = wi + wo
+    h /= np.linalg.norm(h, axis=1)[:, None]
+
+    def tan2(z):
+        return (1 - z**2) / z**2
+
+    d = alpha**2 / (np.pi * h[:, 2] ** 4 * (alpha**2 + tan2(h[:, 2])) ** 2)
+
+    def g1(v):
+        return 2 / (1 + np.sqrt(1 + alpha**2 * tan2(v[:, 2])))
+
+    expected = (_fresnel_dielectric(np.sum(wi * h, axis=1), eta) * d * g1(wi) * g1(wo)
+                / (4 * wi[:, 2]))
+    seen = expected > 1e-3
+    np.testing.assert_allclose(value[seen], expected[seen], rtol=2e-3)
+
+
 def test_the_corami_have_golds_colour_and_the_fallbacks_are_the_models(mi):
     """Silver under the corami's varnish has gold's chromaticity at normal incidence (what
     the technique imitated; within 0.003 in CIE xy), and each layered metal's

@@ -17,6 +17,14 @@ is not followed (the model's one approximation: at normal incidence it loses
 series of inter-reflections; 3 % for silver under a clear coat of index 1.5). With ``eta`` 1
 and ``T0`` 1 it is the base alone.
 
+The coat's surface may be rough (``coat_alpha`` > 0): its reflection is then the microfacet
+lobe ``F(wi.h) D(h) G(wi, wo) / (4 cos wi cos wo)`` (GGX, sampled by its visible normals) in
+place of the mirror, chosen with the same probability ``F(wi)``, and the light entering the
+coat still refracts through the mean surface (the lobe's shadowing loses a little at grazing
+angles: 3.6 % of the albedo at 75 deg for alpha 0.05). Light sampling can evaluate a glossy
+glint; a mirror's image of a small light (a candle flame) only BSDF sampling finds, as rare,
+bright paths on every surface that faces the mirror.
+
 The metal's index is Mitsuba's own table (``mitsuba/data/ior/<metal>.eta.spd`` and ``.k.spd``),
 and the base is Mitsuba's ``roughconductor``.
 
@@ -24,6 +32,8 @@ References
 ----------
 Weidlich, A. and Wilkie, A. (2007). Arbitrarily layered micro-facet surfaces. GRAPHITE '07,
 171-178. doi:10.1145/1321261.1321292
+Heitz, E. and d'Eon, E. (2014). Importance Sampling Microfacet-Based BSDFs using the
+Distribution of Visible Normals. Computer Graphics Forum 33(4). doi:10.1111/cgf.12417
 Walter, B., Marschner, S., Li, H. and Torrance, K. (2007). Microfacet Models for Refraction
 through Rough Surfaces. EGSR. doi:10.2312/EGWR/EGSR07/195-206
 """
@@ -87,10 +97,11 @@ def _regular(wavelengths, values) -> dict:
 
 
 def coated_conductor_dict(metal: str, alpha: float, coat_ior: float = 1.5,
-                          coat_transmittance=None) -> dict:
+                          coat_transmittance=None, coat_alpha: float = 0.0) -> dict:
     """The Mitsuba dict of the plugin: ``metal`` (a Mitsuba table name), GGX ``alpha`` of the
-    base, the coat's index and its single-pass normal-incidence transmittance (a Mitsuba
-    texture or spectrum dict; None for a clear coat)."""
+    base, the coat's index, its single-pass normal-incidence transmittance (a Mitsuba
+    texture or spectrum dict; None for a clear coat) and the GGX ``coat_alpha`` of its
+    surface (0: a mirror)."""
     wavelengths, n, k = metal_index(metal)
     base = {"type": "roughconductor", "distribution": "ggx", "alpha": float(alpha),
             "eta": _regular(wavelengths, n / coat_ior),
@@ -98,6 +109,8 @@ def coated_conductor_dict(metal: str, alpha: float, coat_ior: float = 1.5,
     if coat_ior == 1.0 and coat_transmittance is None:
         return base                                          # no coat: the metal alone
     plugin = {"type": PLUGIN, "coat_ior": float(coat_ior), "base": base}
+    if coat_alpha > 0.0:
+        plugin["coat_alpha"] = float(coat_alpha)
     if coat_transmittance is not None:
         plugin["coat_transmittance"] = coat_transmittance
     return plugin
@@ -117,10 +130,17 @@ def _plugin_class(mi):
             self.base = props.get("base")
             self.transmittance = (props.get_texture("coat_transmittance")
                                   if "coat_transmittance" in props else None)
+            coat_alpha = float(props.get("coat_alpha", 0.0))
+            if not 0.0 <= coat_alpha <= 1.0:
+                raise ValueError(f"{PLUGIN}: coat_alpha {coat_alpha} must be in [0, 1]")
+            # a rough coat: its reflection a GGX lobe (visible normals) that light sampling can
+            # evaluate, where a mirror's reflection of a small flame only BSDF sampling finds
+            self.coat = (mi.MicrofacetDistribution(mi.MicrofacetType.GGX, coat_alpha, True)
+                         if coat_alpha > 0.0 else None)
             delta = mi.BSDFFlags.DeltaReflection | mi.BSDFFlags.FrontSide
             glossy = mi.BSDFFlags.GlossyReflection | mi.BSDFFlags.FrontSide
-            self.m_components = [delta, glossy]
-            self.m_flags = delta | glossy
+            self.m_components = [delta if self.coat is None else glossy, glossy]
+            self.m_flags = self.m_components[0] | glossy
 
         def _refract_in(self, w):
             """``w`` (outside, z > 0) refracted into the coat, pointing away from the
@@ -170,7 +190,32 @@ def _plugin_class(mi):
             weight = dr.select(mirror, mi.Spectrum(1.0), weight)
             ok = active & (mirror | leaves)
             bs.pdf = dr.select(ok, bs.pdf, 0.0)      # a base sample below the surface: NaN
+            if self.coat is not None:
+                return self._sample_rough(ctx, si, bs, mirror, sample2, active)
             return bs, dr.select(ok, weight, 0.0)
+
+        def _sample_rough(self, ctx, si, bs, coat, sample2, active):
+            """The coat lobe chosen with probability F(wi) as the mirror was; both lobes are
+            glossy, so the sample's pdf and weight are the mixture's (eval / pdf)."""
+            m, _ = self.coat.sample(si.wi, sample2)
+            bs.wo = dr.select(coat, mi.reflect(si.wi, m), bs.wo)
+            value, pdf = self.eval_pdf(ctx, si, bs.wo, active)
+            ok = active & (pdf > 0) & (mi.Frame3f.cos_theta(bs.wo) > 0)
+            bs.pdf = dr.select(ok, pdf, 0.0)
+            bs.sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
+            return bs, dr.select(ok, value / dr.maximum(pdf, 1e-20), 0.0)
+
+        def _coat_lobe(self, si, wo, active):
+            """(value with the cosine, pdf) of the rough coat's reflection: F(wi.h) D G /
+            (4 cos wi), its pdf the visible normals' D_wi(h) / (4 wo.h)."""
+            h = dr.normalize(si.wi + wo)
+            cos_h = dr.dot(si.wi, h)
+            fresnel = mi.fresnel(cos_h, self.eta)[0] if self.eta > 1.0 else mi.Float(0.0)
+            cos_i = mi.Frame3f.cos_theta(si.wi)
+            value = fresnel * self.coat.eval(h) * self.coat.G(si.wi, wo, h) / (4.0 * cos_i)
+            pdf = self.coat.pdf(si.wi, h) / (4.0 * dr.abs(dr.dot(wo, h)))
+            ok = active & (cos_h > 0)
+            return dr.select(ok, value, 0.0), dr.select(ok, pdf, 0.0)
 
         def eval_pdf(self, ctx, si, wo, active=True):
             cos_o = mi.Frame3f.cos_theta(wo)
@@ -184,8 +229,11 @@ def _plugin_class(mi):
             jacobian = cos_o / (self.eta * self.eta * dr.maximum(wo_in.z, 1e-8))
             value = value * (1.0 - f_i) * (1.0 - f_o) * jacobian * self._attenuation(
                 si, wi_in.z, wo_in.z, active)
-            return dr.select(active, value, 0.0), dr.select(active, pdf * (1.0 - f_i) * jacobian,
-                                                            0.0)
+            pdf = pdf * (1.0 - f_i) * jacobian
+            if self.coat is not None:
+                coat_value, coat_pdf = self._coat_lobe(si, wo, active)
+                value, pdf = value + coat_value, pdf + f_i * coat_pdf
+            return dr.select(active, value, 0.0), dr.select(active, pdf, 0.0)
 
         def eval(self, ctx, si, wo, active=True):
             return self.eval_pdf(ctx, si, wo, active)[0]

@@ -32,18 +32,22 @@ def _coated_conductor(mi, prim) -> dict:
     roughness = float(_value(prim, "roughness"))
     coat_ior = float(_value(prim, "coatIor", 1.0))
     transmittance = tuple(float(c) for c in _value(prim, "coatTransmittance", (1.0, 1.0, 1.0)))
+    coat_roughness = float(_value(prim, "coatRoughness", 0.0))
     if not 0.0 < roughness <= 1.0:
         raise SceneError(f"lightsim:roughness {roughness} must be in (0, 1]", prim_path=path)
     if coat_ior < 1.0:
         raise SceneError(f"lightsim:coatIor {coat_ior} must be at least 1 (1: no coat)",
                          prim_path=path)
+    if not 0.0 <= coat_roughness <= 1.0:
+        raise SceneError(f"lightsim:coatRoughness {coat_roughness} must be in [0, 1] (0: a "
+                         "mirror)", prim_path=path)
     if not all(0.0 < c <= 1.0 for c in transmittance):
         raise SceneError(f"lightsim:coatTransmittance {transmittance} must be in (0, 1]",
                          prim_path=path)
     coat = None if transmittance == (1.0, 1.0, 1.0) else {"type": "rgb", "value": transmittance}
     try:
         return coated_conductor_dict(str(_value(prim, "conductor")), roughness**2, coat_ior,
-                                     coat)
+                                     coat, coat_roughness**2)
     except ValueError as error:
         raise SceneError(f"lightsim:conductor: {error}", prim_path=path) from None
 
