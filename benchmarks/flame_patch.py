@@ -9,7 +9,8 @@ root mean square (fireflies are in the second, not the first). Efficiency is
 
 Run: ``.venv/bin/python benchmarks/flame_patch.py [--spp 16] [--passes 8]
 [--lighting night_candles|night_oil_lamps|night_torches] [--max-depth -1]
-[--walls corami|plaster]`` (the walls' variant: the corami, glossy, by default).
+[--walls corami|plaster] [--coat-roughness R]`` (the walls' variant: the corami, glossy, by
+default; ``--coat-roughness`` overrides their varnish's roughness, 0 for a mirror).
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ def main():
     parser.add_argument("--lighting", default="night_candles")
     parser.add_argument("--max-depth", type=int, default=-1)
     parser.add_argument("--walls", choices=["corami", "plaster"], default="corami")
+    parser.add_argument("--coat-roughness", type=float, default=None)
     args = parser.parse_args()
 
     from lightsim.mitsuba.interior import interior_integrator
@@ -52,8 +54,13 @@ def main():
     from scenes.camerino import DEFAULT_SCENE
 
     mi, choice = mitsuba()
-    translation = translate_stage(open_stage(DEFAULT_SCENE, {"lighting": args.lighting,
-                                                            "walls": args.walls}), CAMERA)
+    info = open_stage(DEFAULT_SCENE, {"lighting": args.lighting, "walls": args.walls})
+    if args.coat_roughness is not None:
+        from pxr import Sdf
+
+        info.stage.GetPrimAtPath("/Camerino/Looks/Walls").CreateAttribute(
+            "lightsim:coatRoughness", Sdf.ValueTypeNames.Float).Set(args.coat_roughness)
+    translation = translate_stage(info, CAMERA)
     scene_dict = {**translation.scene,
                   "sensor": sensor_dict(translation.camera, 360, 240, args.spp, "box"),
                   "integrator": {"type": "path", "max_depth": args.max_depth}}
@@ -65,8 +72,9 @@ def main():
             ("interior, flame patch", interior_integrator(args.max_depth, flame_patch=True))):
         results[name] = measure(mi, scene, integrator, args.spp, args.passes,
                                 LUMINANCE_PER_FILM_Y)
-    print(f"camerino {args.lighting}, walls {args.walls}, room view 360x240, {args.passes} x "
-          f"{args.spp} spp, "
+    coat = "" if args.coat_roughness is None else f" (coat roughness {args.coat_roughness})"
+    print(f"camerino {args.lighting}, walls {args.walls}{coat}, room view 360x240, "
+          f"{args.passes} x {args.spp} spp, "
           f"max_depth {args.max_depth}, {choice.variant}")
     print("integrator | seconds | wall cd/m2 | view cd/m2 | wall error (median) | "
           "wall error (RMS) | efficiency")

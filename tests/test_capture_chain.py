@@ -66,9 +66,10 @@ def test_the_captured_painting_in_the_camerino_looks_like_the_true_one(chain, tm
     rendered from the painting camera (64 spp, the same seed): CIEDE2000 between the two
     renders' 6 x 6 pixel block means over the painting, mean below 1.5 (measured 0.87 by day,
     0.40 by candlelight; two renders of the true asset with different seeds differ by 1.96 and
-    0.74: Monte Carlo noise, not the capture, sets that floor). The walls are plaster: the
-    corami's varnish mirrors the candle flames onto the panel, light that only BSDF sampling
-    finds, and those few bright paths raise the seed-to-seed floor by candlelight to 2.74."""
+    0.74: Monte Carlo noise, not the capture, sets that floor). The walls are plaster, whose
+    floor is the lowest: with the corami's glossy varnish it is 2.3 by day and 0.85 by
+    candlelight (2.23 when the varnish was a mirror, its images of the flames found only by
+    BSDF sampling)."""
     from capture_pipeline.asset.painting import write_painting_asset
     from capture_pipeline.colour.ciede2000 import delta_E_CIE2000
     from lightsim.render import RenderSettings, render_channels
