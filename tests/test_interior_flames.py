@@ -101,6 +101,28 @@ def test_the_flame_patch_finds_the_hot_spot_path_tracing_misses():
     assert errors[True] < 0.1
 
 
+def test_a_metal_ceiling_is_lit_alike_with_and_without_the_patch():
+    """The ceiling a GGX conductor (no diffuse lobe: the patch does not connect to it), seen
+    reflecting the floor's hot spot under the flame, one bounce: the flame patch on and off
+    estimate the same light (within 1.5 %, four seeds each). Counting the patch's density in the
+    weights at the floor, as if it had run at the metal, makes it 41 % dark (tried)."""
+    mi = _mi()
+    diffuse = {"type": "diffuse", "reflectance": {"type": "spectrum", "value": RHO}}
+    metal = {"type": "roughconductor", "material": "Ag", "alpha": 0.3, "distribution": "ggx"}
+    scene = mi.load_dict({
+        "type": "scene",
+        "floor": {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale(100.0),
+                  "bsdf": diffuse},
+        "ceiling": {"type": "rectangle", "bsdf": metal,
+                    "to_world": mi.ScalarTransform4f().translate([0, 0, CEILING])
+                    .rotate([1, 0, 0], 180).scale(100.0)},
+        "flame": _flame(mi, (0.0, 0.0, HEIGHT)),
+        "sensor": _sensor(mi, [0.3, 0.0, 0.3], [0.0, 0.0, CEILING], 256, fov=6.0)})
+    with_patch = np.mean([_render(scene, 3, True, s).mean() for s in range(4)])
+    without = np.mean([_render(scene, 3, False, s).mean() for s in range(4)])
+    assert with_patch > 0 and with_patch == pytest.approx(without, rel=0.015)
+
+
 @pytest.mark.parametrize("rho", [0.5, 0.8])
 def test_an_integrating_sphere_lit_by_a_flame(rho):
     """Every order of interreflection: the closed form, and path tracing's mean within 0.1 %."""
