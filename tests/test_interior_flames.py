@@ -102,10 +102,11 @@ def test_the_flame_patch_finds_the_hot_spot_path_tracing_misses():
 
 
 def test_a_metal_ceiling_is_lit_alike_with_and_without_the_patch():
-    """The ceiling a GGX conductor (no diffuse lobe: the patch does not connect to it), seen
-    reflecting the floor's hot spot under the flame, one bounce: the flame patch on and off
-    estimate the same light (within 1.5 %, four seeds each). Counting the patch's density in the
-    weights at the floor, as if it had run at the metal, makes it 41 % dark (tried)."""
+    """The ceiling a GGX conductor (no diffuse lobe), seen reflecting the floor's hot spot
+    under the flame, one bounce: the flame patch on and off estimate the same light (within
+    1.5 %, four seeds each): the patch's connection through a glossy lobe is weighted against
+    path tracing's like a diffuse one's. Leaving the patch's density out of next-event
+    estimation's weight at the floor makes it 40 % bright (tried)."""
     mi = _mi()
     diffuse = {"type": "diffuse", "reflectance": {"type": "spectrum", "value": RHO}}
     metal = {"type": "roughconductor", "material": "Ag", "alpha": 0.3, "distribution": "ggx"}

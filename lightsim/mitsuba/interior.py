@@ -30,10 +30,7 @@ by chance: the candlelit room's fireflies. The **flame patch** is the sunlit pat
 construction for flames (the s = 2 connection of bidirectional path tracing): a flame is picked
 (with probability proportional to its flux), a point ``l`` uniformly on its sphere and an
 emission direction by the cosine, the ray is followed to the first surface ``y``, and every
-vertex ``x`` with a diffuse lobe is connected to ``y``, with weight ``f_x f_y G(x, y) L_e pi A /
-p`` (at a glossy-only vertex, a metal, the connection falls mostly outside the lobe and cost
-twice the time for an eighth less error on the corami; the patch's density is then 0 in the
-weights of the paths through it). It is combined
+vertex ``x`` is connected to ``y``, with weight ``f_x f_y G(x, y) L_e pi A / p``. It is combined
 with next-event estimation and BSDF sampling at ``y`` (the two ways path tracing makes the same
 path ``x - y - l``) by the power heuristic on the three densities of the path, in the solid
 angle at ``y`` where path tracing's own two live: the patch's is
@@ -426,10 +423,6 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
             prev2_p = dr.zeros(mi.Point3f)
             prev2_pdf = mi.Float(1.0)
             prev2_delta = mi.Bool(True)
-            # whether the flame patch ran at the previous vertex and the one before it (only
-            # at vertices with a diffuse lobe: a glossy one's connection brings little)
-            prev_patch = mi.Bool(False)
-            prev2_patch = mi.Bool(False)
             while dr.hint(active, max_iterations=-1, label="lightsim interior"):
                 si = scene.ray_intersect(ray, ray_flags=mi.RayFlags.All, coherent=depth == 0)
                 # Emission hit by the ray (area lights; the environment without portals).
@@ -440,8 +433,7 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
                     if dr.hint(has_flames, mode="scalar"):
                         flame_pdf = self._flame_density(si.p, prev_si.p, prev_si.n, ray.d,
                                                         prev2_p, prev2_pdf,
-                                                        (depth >= 2) & ~prev_delta & ~prev2_delta
-                                                        & prev2_patch)
+                                                        (depth >= 2) & ~prev_delta & ~prev2_delta)
                     weight = dr.select(prev_delta, 1.0, _mis(prev_pdf, em_pdf, flame_pdf))
                     L += beta * weight * ds.emitter.eval(si, active)
                 if dr.hint(n_portals > 0, mode="scalar"):
@@ -453,7 +445,6 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
                 active &= si.is_valid() & (depth + 1 < self.max_depth)
                 bsdf = si.bsdf(ray)
                 smooth = active & mi.has_flag(bsdf.flags(), mi.BSDFFlags.Smooth)
-                patch = smooth & mi.has_flag(bsdf.flags(), mi.BSDFFlags.DiffuseReflection)
                 # Next-event estimation of the scene's emitters.
                 if dr.hint(has_emitters, mode="scalar"):
                     ds, em_weight = scene.sample_emitter_direction(si, sampler.next_2d(), True,
@@ -463,9 +454,8 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
                     flame_pdf = mi.Float(0.0)
                     if dr.hint(has_flames, mode="scalar"):
                         flame_pdf = self._flame_density(ds.p, si.p, si.n, ds.d, prev_si.p,
-                                                        prev_pdf, use & (depth > 0) & ~prev_delta
-                                                        & prev_patch)
-                        L += self._flame_patch(scene, sampler, si, bsdf, ctx, beta, patch,
+                                                        prev_pdf, use & (depth > 0) & ~prev_delta)
+                        L += self._flame_patch(scene, sampler, si, bsdf, ctx, beta, smooth,
                                                depth, ray.wavelengths)
                     weight = dr.select(ds.delta, 1.0, _mis(ds.pdf, pdf, flame_pdf))
                     L += dr.select(use, beta * weight * value * em_weight, 0.0)
@@ -496,8 +486,6 @@ def interior_integrator(max_depth: int = -1, rr_depth: int = 5, portals=(),
                 prev2_p = prev_si.p
                 prev2_pdf = prev_pdf
                 prev2_delta = prev_delta
-                prev2_patch = prev_patch
-                prev_patch = patch
                 prev_si = dr.detach(si, True)
                 prev_pdf = sample.pdf
                 prev_delta = mi.has_flag(sample.sampled_type, mi.BSDFFlags.Delta)
