@@ -45,18 +45,18 @@ def _sensor(mi, origin, target, spp, fov=2.0, size=8):
             "sampler": {"type": "independent", "sample_count": spp}}
 
 
-def _floor_and_ceiling(spp):
+def _floor_and_ceiling(spp, ceiling_bsdf=None, eye=(0.5, 0.0, 1.0), fov=2.0):
     mi = _mi()
     diffuse = {"type": "diffuse", "reflectance": {"type": "spectrum", "value": RHO}}
     return mi.load_dict({
         "type": "scene",
         "floor": {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale(100.0),
                   "bsdf": diffuse},
-        "ceiling": {"type": "rectangle", "bsdf": diffuse,
+        "ceiling": {"type": "rectangle", "bsdf": ceiling_bsdf or diffuse,
                     "to_world": mi.ScalarTransform4f().translate([0, 0, CEILING])
                     .rotate([1, 0, 0], 180).scale(100.0)},
         "flame": _flame(mi, (0.0, 0.0, HEIGHT)),
-        "sensor": _sensor(mi, [0.5, 0.0, 1.0], [0.0, 0.0, CEILING], spp)})
+        "sensor": _sensor(mi, list(eye), [0.0, 0.0, CEILING], spp, fov=fov)})
 
 
 def _render(scene, max_depth, flame_patch, seed=0, rr_depth=5):
@@ -107,18 +107,8 @@ def test_a_metal_ceiling_is_lit_alike_with_and_without_the_patch():
     1.5 %, four seeds each): the patch's connection through a glossy lobe is weighted against
     path tracing's like a diffuse one's. Leaving the patch's density out of next-event
     estimation's weight at the floor makes it 40 % bright (tried)."""
-    mi = _mi()
-    diffuse = {"type": "diffuse", "reflectance": {"type": "spectrum", "value": RHO}}
     metal = {"type": "roughconductor", "material": "Ag", "alpha": 0.3, "distribution": "ggx"}
-    scene = mi.load_dict({
-        "type": "scene",
-        "floor": {"type": "rectangle", "to_world": mi.ScalarTransform4f().scale(100.0),
-                  "bsdf": diffuse},
-        "ceiling": {"type": "rectangle", "bsdf": metal,
-                    "to_world": mi.ScalarTransform4f().translate([0, 0, CEILING])
-                    .rotate([1, 0, 0], 180).scale(100.0)},
-        "flame": _flame(mi, (0.0, 0.0, HEIGHT)),
-        "sensor": _sensor(mi, [0.3, 0.0, 0.3], [0.0, 0.0, CEILING], 256, fov=6.0)})
+    scene = _floor_and_ceiling(256, metal, eye=(0.3, 0.0, 0.3), fov=6.0)
     with_patch = np.mean([_render(scene, 3, True, s).mean() for s in range(4)])
     without = np.mean([_render(scene, 3, False, s).mean() for s in range(4)])
     assert with_patch > 0 and with_patch == pytest.approx(without, rel=0.015)

@@ -51,6 +51,7 @@ __all__ = ["PLUGIN", "metal_index", "register", "coated_conductor_dict",
 PLUGIN = "lightsim_coated_conductor"
 """The Mitsuba plugin name this module registers."""
 
+
 @lru_cache(maxsize=None)
 def metal_index(metal: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(wavelengths nm, n, k) of ``metal`` from Mitsuba's tables, shape (N,) each.
