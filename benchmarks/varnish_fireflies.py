@@ -44,19 +44,15 @@ def _render(scene, walls, coat_roughness, lighting, spp, seed):
     from pxr import Sdf
 
     from lightsim.render import RenderSettings, render_channels
+    from lightsim.usd.stage import layer_over
 
     if coat_roughness is not None:
-        layer = Sdf.Layer.CreateNew(str(scene.with_name(f"coat_{coat_roughness}.usda")))
-        layer.subLayerPaths.append(scene.name)
-        below = Sdf.Layer.FindOrOpen(str(scene))
-        for key in ("metersPerUnit", "upAxis", "defaultPrim"):      # stage metadata: the root's
-            if below.pseudoRoot.HasInfo(key):
-                layer.pseudoRoot.SetInfo(key, below.pseudoRoot.GetInfo(key))
+        layer = layer_over(scene)
         walls_spec = Sdf.CreatePrimInLayer(layer, "/Camerino/Looks/Walls")
         Sdf.AttributeSpec(walls_spec, "lightsim:coatRoughness", Sdf.ValueTypeNames.Float,
                           Sdf.VariabilityVarying, True).default = float(coat_roughness)
-        layer.Save()
-        scene = Path(layer.realPath)
+        scene = scene.with_name(f"coat_{coat_roughness}.usda")
+        layer.Export(str(scene))
     channels, _ = render_channels(scene, {"lighting": lighting, "walls": walls},
                                   "/Camerino/Cameras/PaintingDetail",
                                   RenderSettings(spp=spp, pass_spp=spp, resolution=(96, 64),

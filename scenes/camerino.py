@@ -626,7 +626,8 @@ def build_camerino(out: str | os.PathLike | None = None, assets: dict | None = N
     # Coffered ceiling: beams every 1.15 m east-west, every 1.3 m north-south.
     beams = UsdGeom.Xform.Define(stage, f"{arch}/CeilingBeams")
     for i, x in enumerate([-w + 1.15 * k for k in range(1, 4)]):
-        _box(stage, f"{arch}/CeilingBeams/NorthSouth{i}", (x, h - 0.1, 0.0), (0.16, 0.2, 2 * d), wood)
+        _box(stage, f"{arch}/CeilingBeams/NorthSouth{i}", (x, h - 0.1, 0.0), (0.16, 0.2, 2 * d),
+             wood)
     for i, z in enumerate([-d + 1.3 * k for k in range(1, 4)]):
         _box(stage, f"{arch}/CeilingBeams/EastWest{i}", (0.0, h - 0.1, z), (2 * w, 0.2, 0.16), wood)
     for prim in (beams, stage.GetPrimAtPath(f"{arch}/Ceiling")):

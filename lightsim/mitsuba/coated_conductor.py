@@ -176,6 +176,8 @@ def _plugin_class(mi):
             cos2_out = 1.0 - eta2 + eta2 * cos_in_o * cos_in_o   # < 0: reflected inside the coat
             leaves = (cos2_out > 0.0) & (cos_in_o > 0) & (base.pdf > 0)
             wo = mi.Vector3f(base.wo.x * self.eta, base.wo.y * self.eta, dr.safe_sqrt(cos2_out))
+            if self.coat is not None:
+                return self._sample_rough(ctx, si, mirror, wo, leaves, sample2, active)
             cos_o = mi.Frame3f.cos_theta(wo)
             f_o = mi.fresnel(cos_o, self.eta)[0] if self.eta > 1.0 else mi.Float(0.0)
             bs = dr.zeros(mi.BSDFSample3f)
@@ -191,18 +193,20 @@ def _plugin_class(mi):
             weight = dr.select(mirror, mi.Spectrum(1.0), weight)
             ok = active & (mirror | leaves)
             bs.pdf = dr.select(ok, bs.pdf, 0.0)      # a base sample below the surface: NaN
-            if self.coat is not None:
-                return self._sample_rough(ctx, si, bs, mirror, sample2, active)
             return bs, dr.select(ok, weight, 0.0)
 
-        def _sample_rough(self, ctx, si, bs, coat, sample2, active):
-            """The coat lobe chosen with probability F(wi) as the mirror was; both lobes are
-            glossy, so the sample's pdf and weight are the mixture's (eval / pdf)."""
+        def _sample_rough(self, ctx, si, coat, base_wo, leaves, sample2, active):
+            """The coat lobe chosen with probability F(wi) as the mirror was, else the base's
+            direction ``base_wo`` (``leaves``: it left the coat); both lobes are glossy, so the
+            sample's pdf and weight are the mixture's (eval / pdf)."""
             m, _ = self.coat.sample(si.wi, sample2)
-            bs.wo = dr.select(coat, mi.reflect(si.wi, m), bs.wo)
+            bs = dr.zeros(mi.BSDFSample3f)
+            bs.wo = dr.select(coat, mi.reflect(si.wi, m), base_wo)
             value, pdf = self.eval_pdf(ctx, si, bs.wo, active)
-            ok = active & (pdf > 0) & (mi.Frame3f.cos_theta(bs.wo) > 0)
+            ok = active & (coat | leaves) & (pdf > 0) & (mi.Frame3f.cos_theta(bs.wo) > 0)
             bs.pdf = dr.select(ok, pdf, 0.0)
+            bs.eta = 1.0
+            bs.sampled_component = dr.select(coat, mi.UInt32(0), mi.UInt32(1))
             bs.sampled_type = mi.UInt32(+mi.BSDFFlags.GlossyReflection)
             return bs, dr.select(ok, value / dr.maximum(pdf, 1e-20), 0.0)
 

@@ -28,13 +28,9 @@ def write_job_layer(job, scene: Path, folder: Path) -> Path:
     from pxr import Sdf
 
     from lightsim.atomic import write_text_atomic
+    from lightsim.usd.stage import layer_over
 
-    source = Sdf.Layer.FindOrOpen(str(scene))
-    layer = Sdf.Layer.CreateAnonymous(".usda")
-    layer.subLayerPaths.append(str(scene))
-    for key in ("metersPerUnit", "upAxis", "defaultPrim"):
-        if source.pseudoRoot.HasInfo(key):
-            layer.pseudoRoot.SetInfo(key, source.pseudoRoot.GetInfo(key))
+    layer = layer_over(scene)
     for prim_path, attributes in sorted(job.overrides.items()):
         spec = Sdf.CreatePrimInLayer(layer, prim_path)
         spec.specifier = Sdf.SpecifierOver

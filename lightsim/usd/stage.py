@@ -14,6 +14,8 @@ __all__ = [
     "SUPPORTED_SUFFIXES",
     "StageInfo",
     "parse_variant_selections",
+    "STAGE_METADATA",
+    "layer_over",
     "open_stage",
     "world_matrix",
 ]
@@ -100,6 +102,26 @@ def _apply_variants(stage, selections: dict, path: Path) -> None:
             f"{known or 'none'}",
             file=str(path),
         )
+
+
+STAGE_METADATA = ("metersPerUnit", "upAxis", "defaultPrim")
+"""Stage metadata, read from the root layer only."""
+
+
+def layer_over(scene: str | os.PathLike):
+    """An anonymous ``Sdf.Layer`` that sublayers ``scene`` and carries its stage metadata:
+    its ``over`` opinions then beat the scene's variants, and its stage is read in the scene's
+    units (without ``metersPerUnit`` a layer over a scene in metres is read in centimetres, and
+    its lights come out 10^4 too bright)."""
+    from pxr import Sdf
+
+    source = Sdf.Layer.FindOrOpen(str(scene))
+    layer = Sdf.Layer.CreateAnonymous(".usda")
+    layer.subLayerPaths.append(str(scene))
+    for key in STAGE_METADATA:
+        if source.pseudoRoot.HasInfo(key):
+            layer.pseudoRoot.SetInfo(key, source.pseudoRoot.GetInfo(key))
+    return layer
 
 
 def open_stage(path: str | os.PathLike, variants: dict | None = None) -> StageInfo:
