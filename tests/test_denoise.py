@@ -203,3 +203,31 @@ def test_the_sky_seen_through_a_window_keeps_its_luminance_and_loses_its_colour_
     noisy = xyz[..., 2] / xyz[..., 1]
     assert ratio[sky].std() < 0.4 * noisy[sky].std()
     assert ratio[sky].mean() == pytest.approx(noisy[sky].mean(), rel=0.01)
+
+
+def test_denoising_keeps_the_colour_of_candlelight(room):
+    """Candlelight (CIE x 0.54, y 0.41 on the grey wall) lies outside the Rec.709 gamut: its
+    blue primary is negative there. The denoiser takes non-negative input, so it works in a
+    gamut that holds every real colour (ACES AP0); cutting the negative blue had raised it, and
+    the camerino's gilded walls had turned mauve (CIELAB hue 56 -> 38 deg). Guided by the grey
+    albedo, the denoiser also leans the wall's colour towards grey (x 0.003 lower at 8 spp),
+    which the render's own local chromaticity undoes. The wall's mean chromaticity stays the
+    converged one within 0.001 in x and y, and its colour noise is cut (x spread under a fifth
+    of the render's)."""
+    from lightsim.exr import XYZ_TO_REC709
+
+    _, xyz, denoised, _, _ = _denoised(room[0])
+    converged = room[1][WALL].reshape(-1, 3).mean(axis=0)
+    assert (converged @ XYZ_TO_REC709.T)[2] < 0  # out of Rec.709's gamut
+
+    def xy(image):
+        mean = image[WALL].reshape(-1, 3).mean(axis=0)
+        return mean[:2] / mean.sum()
+
+    def x_spread(image):
+        return float(np.std(image[WALL][..., 0] / image[WALL].sum(axis=-1)))
+
+    truth = converged[:2] / converged.sum()
+    assert xy(xyz) == pytest.approx(truth, abs=0.001)  # the noisy render's own mean
+    assert xy(denoised) == pytest.approx(truth, abs=0.001), (xy(denoised), truth)
+    assert x_spread(denoised) < 0.2 * x_spread(xyz), (x_spread(denoised), x_spread(xyz))

@@ -5,10 +5,12 @@ unbiased Monte Carlo estimate, and every figure lightsim reports (luminance, lux
 is computed from it, not from a denoised image.
 
 The denoiser (OIDN's ``RT`` filter, HDR mode, CPU) is given the luminous image in linear
-Rec.709 (negative primaries, out-of-gamut colours, are cut: OIDN takes non-negative HDR input)
-and, separately, the scotopic channel as a grey image; both are guided by the ``albedo.*`` and
-``normal.*`` channels (:mod:`lightsim.mitsuba.guides`). A render without those channels is
-denoised without guides.
+ACES2065-1 primaries (AP0, whose gamut holds the spectrum locus, so every colour a spectrum can
+have is non-negative there, as OIDN's HDR input must be) and, separately, the scotopic channel
+as a grey image; both are guided by the ``albedo.*`` and ``normal.*`` channels
+(:mod:`lightsim.mitsuba.guides`, taken to AP0 too). A render without those channels is
+denoised without guides. (Rec.709 does not hold candlelight: at CIE x 0.55, y 0.41 its blue
+primary is negative, and cutting it had tinted a candle-lit room mauve.)
 
 References
 ----------
@@ -20,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["DENOISER", "guides_of", "denoise_view"]
+__all__ = ["DENOISER", "CHROMA_SIGMA_PX", "guides_of", "denoise_view"]
 
 DENOISER = "Intel Open Image Denoise (RT filter, HDR, CPU)"
 """What the display images are denoised with (written into their parameters)."""
@@ -34,6 +36,12 @@ def guides_of(channels: dict) -> tuple[np.ndarray | None, np.ndarray | None]:
     if all(f"normal.{c}" in channels for c in "XYZ"):
         normal = np.stack([channels[f"normal.{c}"] for c in "XYZ"], axis=2)
     return albedo, normal
+
+
+def _xyz_to_ap0() -> np.ndarray:
+    import colour
+
+    return np.asarray(colour.RGB_COLOURSPACES["ACES2065-1"].matrix_XYZ_to_RGB)
 
 
 def _oidn(image: np.ndarray, albedo, normal) -> np.ndarray:
@@ -65,6 +73,35 @@ def _smooth_background_chroma(xyz: np.ndarray, background: np.ndarray,
     chroma /= np.maximum(gaussian_filter(weight, sigma_px), 1e-12)[..., None]
     smoothed = chroma / np.maximum(chroma[..., 1:2], 1e-30) * xyz[..., 1:2]
     return np.where(background[..., None], smoothed, xyz)
+
+
+CHROMA_SIGMA_PX = 8.0
+"""Width (pixels, Gaussian sigma) over which the denoised image is given back the render's own
+chromaticity (:func:`_restore_chromaticity`)."""
+
+
+def _restore_chromaticity(rendered: np.ndarray, denoised: np.ndarray, weight: np.ndarray,
+                          sigma_px: float = CHROMA_SIGMA_PX) -> np.ndarray:
+    """``denoised`` with its X and Z scaled so that its local mean chromaticity (X/Y and Z/Y
+    over a Gaussian of ``sigma_px``, counting only ``weight``-ed pixels) is the render's.
+
+    Guided by the albedo, the denoiser leans a noisy pixel's colour towards the albedo's: at
+    8 spp a grey wall under a candle came out 0.003 nearer neutral in CIE x than it had been
+    rendered, and the render's mean is the unbiased one. Only the ratios are restored, over a
+    width in which the X, Y and Z of the same paths average out; the denoised luminance and
+    its detail are kept."""
+    from scipy.ndimage import gaussian_filter
+
+    def local(image, c):
+        return gaussian_filter(image[..., c] * weight, sigma_px)
+
+    y_rendered, y_denoised = local(rendered, 1), local(denoised, 1)
+    restored = denoised.copy()
+    for c in (0, 2):
+        ratio = (local(rendered, c) * y_denoised) / np.maximum(local(denoised, c) * y_rendered,
+                                                               1e-30)
+        restored[..., c] *= np.where(y_rendered > 0, ratio, 1.0)
+    return restored
 
 
 def denoise_view(xyz: np.ndarray, scotopic: np.ndarray, albedo: np.ndarray | None = None,
@@ -102,8 +139,13 @@ def denoise_view(xyz: np.ndarray, scotopic: np.ndarray, albedo: np.ndarray | Non
     if keep.any() and (~keep).any():
         ceiling = max(float(xyz[..., 1][~keep].max()), 1e-12)
         dim = np.where(keep, ceiling / np.maximum(xyz[..., 1], ceiling), 1.0)
-    rgb = np.clip(xyz @ XYZ_TO_REC709.T, 0.0, None) * dim[..., None]
-    rgb = np.clip(_oidn(rgb, albedo, normal), 0.0, None) @ np.linalg.inv(XYZ_TO_REC709).T
+    to_ap0 = _xyz_to_ap0()
+    if albedo is not None:
+        albedo = np.clip(np.asarray(albedo) @ (to_ap0 @ np.linalg.inv(XYZ_TO_REC709)).T,
+                         0.0, 1.0)
+    rgb = np.clip(xyz @ to_ap0.T, 0.0, None) * dim[..., None]
+    rgb = np.clip(_oidn(rgb, albedo, normal), 0.0, None) @ np.linalg.inv(to_ap0).T
+    rgb = _restore_chromaticity(xyz, rgb, (~keep).astype(np.float64))
     grey = np.repeat((scotopic * dim)[..., None], 3, axis=2)
     rods = np.clip(_oidn(grey, albedo, normal), 0.0, None).mean(axis=2)
     rgb[keep], rods[keep] = xyz[keep], scotopic[keep]
