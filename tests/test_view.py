@@ -409,3 +409,116 @@ def test_a_scene_whose_texture_is_missing_is_refused_before_writing(tmp_path):
     assert result.returncode == 2, result.stderr
     assert "nowhere.png" in result.stderr and "/World/Looks/Paint/Albedo" in result.stderr
     assert not (tmp_path / "out").exists()
+
+
+def _painting_on_the_floor(folder: Path) -> Path:
+    """A 1 m square painting lying on the floor (a 2048-px albedo of smooth colour and a fine
+    grain), a candle beside it, a camera 6 m above it looking down."""
+    from pxr import Sdf, UsdGeom, UsdLux, UsdShade
+
+    from tests.usd_builders import camera, new_stage, plane, preview_material, write_png
+
+    y, x = np.mgrid[0:2048, 0:2048] / 2048.0
+    grain = 0.1 * np.sin(2 * np.pi * 96 * x) * np.sin(2 * np.pi * 80 * y)
+    write_png(folder / "albedo.png", np.stack([0.5 + 0.3 * x + grain, 0.3 + 0.4 * y + grain,
+                                                0.4 + 0.2 * np.cos(6 * x) + grain], axis=2))
+    stage = new_stage(folder / "floor.usda")
+    material, shader = preview_material(stage, "/World/Looks/Paint")
+    texture = UsdShade.Shader.Define(stage, "/World/Looks/Paint/Albedo")
+    texture.CreateIdAttr("UsdUVTexture")
+    texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath("./albedo.png"))
+    texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+    shader.GetInput("diffuseColor").ConnectToSource(texture.ConnectableAPI(), "rgb")
+    plane(stage, "/World/Painting", 0.5, material=material, st=True)
+    camera(stage, "/World/Camera", (0.0, 6.0, 0.0), (-90.0, 0.0, 0.0))
+    light = UsdLux.SphereLight.Define(stage, "/World/Candle")
+    light.CreateRadiusAttr(0.01)
+    light.GetPrim().CreateAttribute("abacus:source", Sdf.ValueTypeNames.String).Set(
+        "candle/beeswax")
+    UsdGeom.XformCommonAPI(light).SetTranslate((0.9, 0.6, 0.0))
+    stage.Save()
+    return folder / "floor.usda"
+
+
+def test_a_painting_far_away_keeps_a_small_level_of_its_texture_on_the_gpu(tmp_path):
+    """The viewer holds the level of a texture's pyramid its distance needs: from 6 m the
+    2048-px painting is 256 px on the GPU, 1/64 of the texels, from 2 m 512 px, and the
+    picture is the one the full texture gives (the painting's pixels within 0.5 % RMS, its
+    mean within 0.3 %); walked up to 0.5 m above it, the viewer loads the 2048-px level."""
+    from lightsim.view.viewer import write_viewer
+    from tests.browser import headless_chromium
+
+    out = tmp_path / "viewer"
+    write_viewer(_painting_on_the_floor(tmp_path), out, size=SIZE)
+    from scipy.ndimage import binary_erosion
+
+    from lightsim.view.snapshot import viewer_data
+
+    (key, pyramid), = viewer_data(out)["textures"].items()
+    assert [max(s) for s in pyramid["sizes"]] == [256, 512, 1024, 2048]
+    pictures = {}
+    for lod in ("", "?lod=full"):
+        browser = headless_chromium(tmp_path / f"profile{lod[5:]}", "400,300")
+        try:
+            browser.get((out / "index.html").as_uri() + lod)
+            t0 = time.monotonic()
+            while browser.execute_script("return window.lightsimReady || null") is None:
+                assert time.monotonic() - t0 < 90, "the viewer never drew a frame"
+                time.sleep(0.2)
+            for place, origin in (("far", [0.0, 6.0, 0.0]), ("middle", [0.0, 2.0, 0.0]),
+                                  ("near", [0.0, 0.5, 0.0])):
+                browser.execute_script(f"window.lightsimLookFrom({origin}, [0, 0, 0])")
+                t0 = time.monotonic()
+                while browser.execute_script(
+                        "return Object.values(window.lightsimTextureLevels())"
+                        ".some((r) => r.pending !== null)"):
+                    assert time.monotonic() - t0 < 30, "the level never loaded"
+                    time.sleep(0.2)
+                levels = browser.execute_script("return window.lightsimTextureLevels()")
+                pictures[place, lod] = (_radiance(browser)[..., :3].sum(axis=2),
+                                        max(levels[key]["size"]))
+        finally:
+            browser.quit()
+    # from 2 m the painting's diagonal spans 487 pixels of the 180-px-high view: 512 px
+    assert [pictures[p, ""][1] for p in ("far", "middle", "near")] == [256, 512, 2048]
+    assert {pictures[p, "?lod=full"][1] for p in ("far", "middle", "near")} == {2048}
+    for place in ("far", "middle", "near"):
+        ours, full = pictures[place, ""][0], pictures[place, "?lod=full"][0]
+        seen = full > 0                                   # the painting, or the flame
+        painting = binary_erosion(seen & (full < 100 * np.median(full[seen])), iterations=2)
+        assert painting.sum() > 2000, painting.sum()
+        assert ours[painting].mean() == pytest.approx(full[painting].mean(), rel=0.003)  # 0.17 %
+        rms = np.sqrt(np.mean((ours[painting] / full[painting] - 1) ** 2))
+        assert rms < 0.005, (place, rms)  # measured 0.28 % from 6 m
+
+
+def test_texture_levels_are_averaged_in_linear_light_and_written_once(viewer):
+    """A pixel checkerboard of linear 0 and 1 halves to linear 0.5, which sRGB encodes as
+    1.055 * 0.5^(1/2.4) - 0.055 = 0.7354 (188 of 255; averaged as encoded it would be 128);
+    a data map (a normal map) halves as it is (128). In the camerino's viewer, the wood that
+    ten meshes share, in every hypothesis, is one pyramid."""
+    import base64
+
+    from PIL import Image
+
+    from lightsim.view.export import texture_pyramid
+    from lightsim.view.snapshot import viewer_data
+
+    board = np.indices((1024, 1024)).sum(axis=0) % 2
+    image = np.repeat(board[..., None], 3, axis=2).astype(float)
+
+    def decoded(uri):
+        return np.asarray(Image.open(io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))))
+
+    for colour, expected in ((True, 188), (False, 128)):
+        pyramid = texture_pyramid(image, colour)
+        assert pyramid["sizes"] == [[256, 256], [512, 512], [1024, 1024]]
+        assert np.ptp(decoded(pyramid["levels"][-1])) == 255
+        for level in pyramid["levels"][:-1]:
+            assert np.all(np.abs(decoded(level).astype(int) - expected) <= 1)
+    out, _ = viewer
+    data = viewer_data(out)
+    uses = [m[slot] for h in data["hypotheses"].values() for m in h["materials"]
+            for slot in ("albedoMap", "normalMap") if slot in m]
+    assert set(uses) == set(data["textures"])
+    assert max(uses.count(key) for key in uses) >= 10 * len(data["hypotheses"])

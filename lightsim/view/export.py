@@ -6,8 +6,12 @@ Every gprim the renderer draws becomes one glTF mesh (world-space triangles with
 uvs, trimesh's GLB writer), named by its index in ``materials``: the material of that mesh as
 :func:`lightsim.validate.shader.shade` reads it (linear albedo, a texture or a value; perceptual
 roughness; ior, with the varnish's coat term wherever it is not 1, as the ``coat`` model; the
-encoded tangent-space normal map), textures capped at ``TEXTURE_MAX`` pixels a
-side (a laptop GPU's budget; the viewer mip-maps them). Lights are the SphereLights of the
+encoded tangent-space normal map). Each texture is a pyramid of levels (``textures``,
+shared by the meshes and hypotheses that use it): the map fitted to ``TEXTURE_MAX`` pixels a
+side, then halved by area averaging in linear light, as the capture chain's pyramids are
+(Williams 1983), down to ``TEXTURE_MIN``; the viewer keeps on the GPU only the level its
+viewing distance needs (at least a texel a screen pixel), so a room of captured paintings
+fits a laptop GPU's memory. Lights are the SphereLights of the
 variant as point lights of their luminous intensity in linear Rec.709 (cd, as the validation
 tool's built-in shader takes them) and of their scotopic intensity with the rod weights of
 their spectrum (:mod:`lightsim.view.scotopic`), each with its abacus entry's flicker over
@@ -22,11 +26,16 @@ than ``BAKE_EDGE_M`` (at most ``MESH_FACES_MAX`` triangles a mesh) and every ver
 tracer finds reaching it besides the point lights' direct light. That brings a sky
 (``DomeLight``, through the window's ``PortalLight``) and its sun into the viewer; distant and
 area lights other than spheres are refused, naming the prim.
+
+References
+----------
+Williams, L. (1983). Pyramidal parametrics. SIGGRAPH 83, 1-11. doi:10.1145/964967.801126
 """
 
 from __future__ import annotations
 
 import base64
+import hashlib
 import io
 from dataclasses import dataclass, field
 
@@ -34,7 +43,7 @@ import numpy as np
 
 from lightsim.errors import SceneError
 
-__all__ = ["TEXTURE_MAX", "FLICKER_S", "FLICKER_HZ", "BAKE_EDGE_M", "MESH_FACES_MAX",
+__all__ = ["TEXTURE_MAX", "TEXTURE_MIN", "texture_pyramid", "FLICKER_S", "FLICKER_HZ", "BAKE_EDGE_M", "MESH_FACES_MAX",
            "SKY_SIZE", "LUMINAIRE_GAMMA_DEG", "LUMINAIRE_C_DEG", "LightNotShown", "ViewerScene",
            "export_view"]
 
@@ -45,6 +54,9 @@ MESH_FACES_MAX = 20000
 """... unless that would give it more triangles than this (a garden plane outside the window)."""
 
 TEXTURE_MAX = 2048
+"""Longest side of a texture's largest level, pixels (a laptop GPU's budget)."""
+TEXTURE_MIN = 256
+"""Longest side at which a texture's pyramid stops (the capture chain's smallest mip)."""
 FLICKER_S, FLICKER_HZ = 8.0, 30.0
 
 
@@ -59,11 +71,13 @@ class LightNotShown(SceneError):
 
 @dataclass
 class ViewerScene:
-    """One lighting hypothesis for the viewer: ``glb`` bytes, ``materials`` (one a mesh),
-    ``lights`` (position m, intensity RGB cd, flicker series), ``camera`` (origin, forward, up,
-    horizontal field of view in degrees, kept whatever the canvas's aspect, as the renderer
-    keeps it), ``display`` (the tone mapping's parameters), ``baked_rod_weights`` (the rod
-    weights of the baked light; None: not baked), ``sky`` (its texture, or None)."""
+    """One lighting hypothesis for the viewer: ``glb`` bytes, ``materials`` (one a mesh; a
+    map is a key of ``textures``), ``lights`` (position m, intensity RGB cd, flicker series),
+    ``camera`` (origin, forward, up, horizontal field of view in degrees, kept whatever the
+    canvas's aspect, as the renderer keeps it), ``display`` (the tone mapping's parameters),
+    ``baked_rod_weights`` (the rod weights of the baked light; None: not baked), ``sky`` (its
+    texture, or None), ``textures`` (key -> ``{"sizes": [[w, h], ...], "levels": [PNG data
+    URI, ...]}``, smallest level first)."""
 
     glb: bytes
     materials: list
@@ -72,22 +86,60 @@ class ViewerScene:
     display: dict = field(default_factory=dict)
     baked_rod_weights: list | None = None
     sky: dict | None = None
+    textures: dict = field(default_factory=dict)
 
 
-def _png_data_uri(rgb01: np.ndarray) -> str:
-    """A linear [0, 1] image as an 8-bit PNG data URI, sRGB-encoded for colour (the viewer
-    decodes it in hardware) or raw for data."""
+def _png_data_uri(image01: np.ndarray, colour: bool) -> str:
+    """A [0, 1] image as an 8-bit PNG data URI: sRGB-encoded for a linear colour (the viewer
+    decodes it in hardware), as it is for data."""
     from PIL import Image
 
-    h, w = rgb01.shape[:2]
-    scale = TEXTURE_MAX / max(h, w)
-    image = Image.fromarray((np.clip(rgb01, 0, 1) * 255 + 0.5).astype(np.uint8))
-    if scale < 1:
-        image = image.resize((max(1, int(w * scale)), max(1, int(h * scale))),
-                             Image.Resampling.LANCZOS)
+    encoded = _srgb(image01) if colour else np.clip(image01, 0, 1)
     buffer = io.BytesIO()
-    image.save(buffer, format="PNG")
+    Image.fromarray((encoded * 255 + 0.5).astype(np.uint8)).save(buffer, format="PNG")
     return "data:image/png;base64," + base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def _fitted(image: np.ndarray) -> np.ndarray:
+    """(h, w, 3) ``image`` resized (Lanczos, each channel as float) to fit ``TEXTURE_MAX``."""
+    from PIL import Image
+
+    h, w = image.shape[:2]
+    scale = TEXTURE_MAX / max(h, w)
+    if scale >= 1:
+        return image
+    size = (max(1, int(w * scale)), max(1, int(h * scale)))
+    return np.stack([np.asarray(Image.fromarray(np.ascontiguousarray(image[..., c], np.float32),
+                                                "F").resize(size, Image.Resampling.LANCZOS))
+                     for c in range(image.shape[2])], axis=2)
+
+
+def _halved(image: np.ndarray) -> np.ndarray:
+    """The next pyramid level: means of 2 x 2 blocks (an odd last row or column dropped)."""
+    h, w = max(1, image.shape[0] // 2), max(1, image.shape[1] // 2)
+    if image.shape[0] < 2 or image.shape[1] < 2:
+        return image[::2, ::2]
+    return image[:2 * h, :2 * w].reshape(h, 2, w, 2, -1).mean(axis=(1, 3))
+
+
+def texture_pyramid(image: np.ndarray, colour: bool) -> dict:
+    """``{"sizes", "levels"}`` of a linear (colour) or raw (data) (h, w, 3) map in [0, 1]: the
+    map fitted to ``TEXTURE_MAX``, halved down to ``TEXTURE_MIN``, smallest first."""
+    level = _fitted(np.asarray(image, np.float64)[..., :3])
+    levels = [level]
+    while max(level.shape[:2]) > TEXTURE_MIN:
+        level = _halved(level)
+        levels.append(level)
+    levels.reverse()
+    return {"sizes": [[int(v.shape[1]), int(v.shape[0])] for v in levels],
+            "levels": [_png_data_uri(v, colour) for v in levels]}
+
+
+def _texture_key(textures: dict, pyramid: dict) -> str:
+    """Store ``pyramid`` in ``textures`` once, under a key of its largest level's bytes."""
+    key = hashlib.sha1(pyramid["levels"][-1].encode("ascii")).hexdigest()[:16]
+    textures.setdefault(key, pyramid)
+    return key
 
 
 def _srgb(linear: np.ndarray) -> np.ndarray:
@@ -95,7 +147,7 @@ def _srgb(linear: np.ndarray) -> np.ndarray:
     return np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * linear ** (1 / 2.4) - 0.055)
 
 
-def _material(materials, stage, prim_path: str) -> dict:
+def _material(materials, stage, prim_path: str, textures: dict) -> dict:
     from lightsim.validate.gbuffer import _surface
 
     from pxr import UsdShade
@@ -110,11 +162,11 @@ def _material(materials, stage, prim_path: str) -> dict:
 
         entry.update(coat=True, **coat_table(roughness, ior))
     if albedo.ndim == 3:
-        entry["albedoMap"] = _png_data_uri(_srgb(albedo[..., :3]))
+        entry["albedoMap"] = _texture_key(textures, texture_pyramid(albedo, colour=True))
     else:
         entry["albedo"] = [float(c) for c in albedo[:3]]
     if normal_map is not None:
-        entry["normalMap"] = _png_data_uri(normal_map[..., :3])
+        entry["normalMap"] = _texture_key(textures, texture_pyramid(normal_map, colour=False))
     return entry
 
 
@@ -385,7 +437,7 @@ def export_view(scene_path, variants: dict | None = None, camera: str | None = N
                                 kind=prim.GetTypeName())
     materials = MaterialTranslator(mi, info, lambda prim, message: None)
     cache = UsdGeom.XformCache(Usd.TimeCode.Default())
-    meshes, entries = [], []
+    meshes, entries, textures = [], [], {}
     for key in translation.scene:
         if ":" not in key:
             continue
@@ -407,7 +459,7 @@ def export_view(scene_path, variants: dict | None = None, camera: str | None = N
             mesh, uvs = _refined(geometry.positions, geometry.faces, geometry.normals, uvs,
                                  bake and bake.get("edge_m", BAKE_EDGE_M))
         meshes.append((mesh, np.asarray(uvs, np.float64)))
-        entries.append(_material(materials, info.stage, str(prim.GetPath())))
+        entries.append(_material(materials, info.stage, str(prim.GetPath()), textures))
     if not entries:
         raise SceneError("the scene has nothing the viewer can show", file=str(scene_path))
     baked = sky = None
@@ -427,4 +479,4 @@ def export_view(scene_path, variants: dict | None = None, camera: str | None = N
     view = {"origin": [float(c) for c in cam.origin], "forward": [float(c) for c in cam.forward],
             "up": [float(c) for c in cam.up], "fov_x_deg": float(cam.fov_x_deg)}
     return ViewerScene(scene.export(file_type="glb", include_normals=True), entries, lights,
-                       view, baked_rod_weights=baked, sky=sky)
+                       view, baked_rod_weights=baked, sky=sky, textures=textures)

@@ -9,7 +9,10 @@ radiance, scotopic luminance in alpha), adding each vertex's baked light, then t
 (:mod:`lightsim.view.display`: the photopic, mesopic or scotopic model at the hypothesis's
 adaptation) to the canvas; the visitor walks at eye height (W A S D or the arrows, drag to
 look), the flames flicker with their abacus series (a box stops them), and a menu switches the
-hypothesis. Without WebGL 2 the page says so instead of showing a black canvas.
+hypothesis. Of each texture's pyramid (:func:`lightsim.view.export.texture_pyramid`) the GPU
+holds the level the visitor's distance needs, at least a texel a screen pixel
+(``index.html?lod=full``: the largest always). Without WebGL 2 the page says so instead of
+showing a black canvas.
 
 three.js and esbuild come from npm into the virtual environment's ``node`` folder (``make
 bootstrap``); they are copied into the output, not into the project.
@@ -96,14 +99,68 @@ const DISPLAY_VERTEX = `
 out vec2 vUv;
 void main() { vUv = uv; gl_Position = vec4(position.xy, 0.0, 1.0); }`;
 
-function texture(uri, colour, manager) {
-  const t = new THREE.TextureLoader(manager).load(uri);
+function texture(uri, colour, manager, loaded) {
+  const t = new THREE.TextureLoader(manager).load(uri, loaded);
   t.flipY = false;                                  // glTF's uv origin: the top-left
   t.colorSpace = colour ? THREE.SRGBColorSpace : THREE.NoColorSpace;
   t.wrapS = t.wrapT = THREE.RepeatWrapping;
   t.anisotropy = 4;
   return t;
 }
+
+// Levels of detail: each texture is a pyramid (data.textures[key], smallest level first) of
+// which the GPU holds one level, the smallest giving every mesh that uses it at least a texel
+// a screen pixel from where the visitor stands (a level down only when the one below would
+// give 1.5).
+const LOD_SLACK = 1.5;
+const FULL_DETAIL = new URLSearchParams(location.search).get("lod") === "full";
+const resident = {};        // key -> {level, texture, colour, pending}
+const lodUses = [];         // {key, material, slot, centre, radius, extent}
+
+function neededLevel(key, camera) {
+  const sizes = data.textures[key].sizes, tan = Math.tan(camera.fov * Math.PI / 360);
+  let need = 0;
+  for (const use of lodUses) {
+    if (use.key !== key) continue;
+    const d = Math.max(camera.position.distanceTo(use.centre) - use.radius, camera.near);
+    need = Math.max(need, use.radius / (d * tan) * data.height / use.extent);
+  }
+  const fits = (level, slack) => Math.max(...sizes[level]) >= need * slack;
+  if (FULL_DETAIL) return sizes.length - 1;       // index.html?lod=full: the largest always
+  let level = sizes.findIndex((_, i) => fits(i, 1.0));
+  level = level < 0 ? sizes.length - 1 : level;
+  const now = resident[key] ? resident[key].level : -1;
+  if (level < now && !fits(now - 1, LOD_SLACK)) level = now;
+  return level;
+}
+
+function residentTexture(key, level, colour, manager) {
+  const held = resident[key];
+  if (held && (held.level === level || held.pending === level)) return held.texture;
+  const entry = resident[key] = held || {level: -1, texture: null, colour};
+  entry.pending = level;
+  const t = texture(data.textures[key].levels[level], colour, manager, () => {
+    if (entry.pending !== level) {                          // overtaken by another level
+      if (t !== entry.texture) t.dispose();
+      return;
+    }
+    const old = entry.texture;
+    entry.texture = t; entry.level = level; entry.pending = null;
+    for (const use of lodUses) if (use.key === key) use.material.uniforms[use.slot].value = t;
+    if (old && old !== t) old.dispose();                    // its GPU memory freed
+  });
+  if (!entry.texture) entry.texture = t;
+  return entry.texture;
+}
+
+function updateLevels(camera) {
+  for (const key of new Set(lodUses.map((use) => use.key)))
+    residentTexture(key, neededLevel(key, camera), resident[key].colour, undefined);
+}
+
+window.lightsimTextureLevels = () => Object.fromEntries(Object.entries(resident).map(
+  ([key, r]) => [key, {level: r.level, size: data.textures[key].sizes[r.level],
+                       pending: r.pending ?? null}]));
 
 function flat(rgb) {
   const t = new THREE.DataTexture(new Float32Array([...rgb, 1]), 1, 1, THREE.RGBAFormat,
@@ -143,10 +200,28 @@ function start() {
         if (!object.isMesh) return;
         const entry = hypothesis.materials[parseInt(object.name, 10)];
         if (!entry) return;
+        object.geometry.computeBoundingSphere();
+        const sphere = object.geometry.boundingSphere, uv = object.geometry.attributes.uv;
+        let extent = 1e-3;                   // the uv range a texture spans on this mesh
+        if (uv) for (const axis of [0, 1]) {
+          let low = Infinity, high = -Infinity;
+          for (let i = 0; i < uv.count; i++) {
+            const v = axis ? uv.getY(i) : uv.getX(i);
+            low = Math.min(low, v); high = Math.max(high, v);
+          }
+          extent = Math.max(extent, high - low);
+        }
+        const maps = {};
+        for (const [slot, colour] of [["albedoMap", true], ["normalMap", false]]) {
+          const key = entry[slot];
+          if (!key) continue;
+          lodUses.push({key, slot, centre: sphere.center.clone(), radius: sphere.radius,
+                        extent, material: null});
+          maps[slot] = residentTexture(key, neededLevel(key, camera), colour, manager);
+        }
         const material = lightsimMaterial(THREE, {
-          albedoMap: entry.albedoMap ? texture(entry.albedoMap, true, manager)
-                                     : flat(entry.albedo),
-          normalMap: entry.normalMap ? texture(entry.normalMap, false, manager) : null,
+          albedoMap: maps.albedoMap || flat(entry.albedo),
+          normalMap: maps.normalMap || null,
           roughness: entry.roughness, ior: entry.ior, coat: entry.coat,
           coatReflectance: entry.coatReflectance, coatInternal: entry.coatInternal,
           coatExternal: entry.coatExternal, metalF0: entry.metalF0 || null,
@@ -154,6 +229,7 @@ function start() {
           bakedRodWeights: hypothesis.baked || [0, 0, 0], scotopicAlpha: true,
           lights: hypothesis.lights.slice(0, MAX_LIGHTS)});
         material.side = THREE.DoubleSide;
+        for (const use of lodUses) if (!use.material) use.material = material;
         object.material = material;
         materials.push(material);
       });
@@ -233,6 +309,7 @@ function start() {
   select.addEventListener("change", () => show(select.value));
   show(select.value);
   const clock = new THREE.Clock();
+  let lodCheckedAt = 0;
   function intensities(t) {            // each light at its flicker's value at t (null: still)
     const lights = current.hypothesis.lights.slice(0, MAX_LIGHTS);
     for (const material of current.materials) {
@@ -265,14 +342,23 @@ function start() {
     if (keys.size) camera.position.y = data.eye_height_m;
     camera.rotation.set(pitch, yaw, 0, "YXZ");
     intensities(document.getElementById("flicker").checked ? t : null);
+    if (t - lodCheckedAt > 0.25) { updateLevels(camera); lodCheckedAt = t; }
     renderer.setRenderTarget(target);
     renderer.render(current.scene, camera);
     renderer.setRenderTarget(null);
     renderer.render(screen, flat_camera);
     window.lightsimFrames += 1;
-    if (window.lightsimFrames > 2) window.lightsimReady = true;
+    if (window.lightsimFrames > 2 && !Object.values(resident).some((r) => r.pending !== null))
+      window.lightsimReady = true;
   }
   frame();
+  // Stand at origin looking at target (metres, the scene's frame); for tests and scripts.
+  window.lightsimLookFrom = (origin, target) => {
+    camera.position.set(...origin);
+    const d = new THREE.Vector3(...target).sub(camera.position).normalize();
+    yaw = Math.atan2(-d.x, -d.z); pitch = Math.asin(d.y);
+    updateLevels(camera);
+  };
   // The radiance the shader computes (cd/m^2, linear Rec.709, then scotopic cd/m^2; rows from
   // the bottom) with the lights at their mean intensity, for the validation against the path
   // tracer.
@@ -383,7 +469,7 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
             raise SceneError(f"{variant_set} has no variant {', '.join(unknown)}; it has "
                              f"{', '.join(str(n) for n in names)}", file=str(scene_path))
         names = [n for n in names if n in hypotheses]
-    chosen, hypotheses, missing, camera_view, metals = names, {}, {}, None, []
+    chosen, hypotheses, missing, camera_view, metals, textures = names, {}, {}, None, [], {}
     fixed = dict(variants or {})
     for name in chosen:
         variants = {**fixed, variant_set: name} if name else fixed
@@ -397,6 +483,7 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
             LOGGER.warning("%s: not in the viewer (%s)", label, missing[label])
             continue
         view.display = display_parameters(scene_path, variants, camera)
+        textures.update(view.textures)        # a map the hypotheses share is written once
         camera_view = camera_view or view.camera
         metals = list(dict.fromkeys(metals + [m["metal"] for m in view.materials
                                               if m.get("metal")]))
@@ -410,7 +497,8 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
                          + ("" if bake else "; the sky needs the light bake"),
                          file=str(scene_path))
     width, height = size
-    data = {"hypotheses": hypotheses, "camera": camera_view, "width": width, "height": height,
+    data = {"hypotheses": hypotheses, "textures": textures, "camera": camera_view,
+            "width": width, "height": height,
             "eye_height_m": EYE_HEIGHT_M, "flicker_hz": FLICKER_HZ}
     import html
 
