@@ -38,7 +38,7 @@ def test_mesh_export_round_trips(tmp_path, suffix):
     assert len(loaded.faces) == len(mesh.faces)
 
 
-def _maps(folder, size=(48, 60)):
+def _maps(folder, size=(48, 60), checkered_blue=False):
     """A canvas with a bumpy relief: albedo PNG (sRGB, as a foreign file), normal EXR from the
     relief, roughness and depth (mm) through the map contract."""
     from PIL import Image
@@ -53,7 +53,10 @@ def _maps(folder, size=(48, 60)):
     dzdx, dzdy_rows = np.gradient(depth, axis=1) / pitch, np.gradient(depth, axis=0) / pitch
     n = np.stack([-dzdx, dzdy_rows, np.ones_like(depth)], axis=2)
     n /= np.linalg.norm(n, axis=2, keepdims=True)
-    albedo = np.stack([x / w, y / h, np.full_like(x, 0.3)], axis=2)
+    # checkered_blue: a pixel checkerboard, whose mip level keeps its light only if averaged
+    # in linear light
+    blue = np.where((x + y) % 2, 0.6, 0.1) if checkered_blue else np.full_like(x, 0.3)
+    albedo = np.stack([x / w, y / h, blue], axis=2)
     Image.fromarray(np.round(albedo * 255).astype(np.uint8)).save(folder / "albedo.png")
     write_map(folder, "normal", n)
     write_map(folder, "roughness", np.full((h, w), 0.35))
@@ -69,7 +72,7 @@ def test_painting_asset_usd_gltf_and_pyramids(tmp_path):
     from lightsim.usd.stage import open_stage
     from scenes.compliance import check_compliance
 
-    width, height = _maps(tmp_path / "maps", size=(300, 400))
+    width, height = _maps(tmp_path / "maps", size=(300, 400), checkered_blue=True)
     out = tmp_path / "asset"
     assert main(["capture", "asset", str(tmp_path / "maps"), "--support", "canvas",
                  "--size-mm", str(width), str(height), "--out", str(out)]) == 0
@@ -107,6 +110,33 @@ def test_painting_asset_usd_gltf_and_pyramids(tmp_path):
     assert report["pyramids"]["albedo.png"] == ["albedo_mip1.png"]  # 400 px -> 200 px
     assert (out / "textures" / "albedo_mip1.png").is_file()
     assert report["relief_mm"] == pytest.approx(0.6, rel=0.05)
+    from PIL import Image
+
+    from lightsim.display import srgb_decode
+
+    def linear_mean(name):  # the albedo's mean in linear light, per channel
+        pixels = np.asarray(Image.open(out / "textures" / name), np.float64)[..., :3] / 255
+        return srgb_decode(pixels).reshape(-1, 3).mean(axis=0)
+
+    # the mip level keeps the light the albedo reflects (8-bit rounding: within 1 %)
+    assert linear_mean("albedo_mip1.png") == pytest.approx(linear_mean("albedo.png"), rel=0.01)
+
+
+def test_mip_levels_of_colour_are_averaged_in_linear_light():
+    """A pixel checkerboard of sRGB 0 and 255 halves to linear 0.5, which sRGB encodes as
+    1.055 * 0.5^(1/2.4) - 0.055 = 0.7354: 188 of 255 (16-bit: 48191 of 65535); data maps
+    (normals, roughness) halve as they are (128)."""
+    from capture_pipeline.asset.pyramid import fit_texture, mip_levels
+
+    board = np.indices((512, 512)).sum(axis=0) % 2
+    for dtype, top, expected in ((np.uint8, 255, 188), (np.uint16, 65535, 48191)):
+        pixels = np.repeat((board * top).astype(dtype)[..., None], 3, axis=2)
+        (level, half), = list(mip_levels(pixels, min_size=256, srgb=True))
+        assert level == 1 and half.shape == (256, 256, 3) and half.dtype == dtype
+        assert np.all(np.abs(half.astype(int) - expected) <= 1), np.unique(half)
+    data = np.repeat((board * 255).astype(np.uint8)[..., None], 3, axis=2)
+    assert np.all(np.abs(next(mip_levels(data, 256))[1].astype(int) - 128) <= 1)
+    assert fit_texture(data, srgb=True) is data                       # it fits a GPU
 
 
 def test_asset_bad_inputs(tmp_path, capsys):

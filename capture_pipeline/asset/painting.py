@@ -319,9 +319,10 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
             if tiff or max(pixels.shape[:2]) > pyramid.MAX_TEXTURE_SIZE:
                 pyramid.write_pyramidal_tiff(folder / f"{name}.tif", pixels)
                 tiffs.append(f"{name}.tif")
-            textures[name] = pyramid.fit_texture(pixels)
+            colour = name == "albedo"                   # sRGB; the others are data
+            textures[name] = pyramid.fit_texture(pixels, colour)
             pyramids[f"{name}.png"] = pyramid.write_mip_pngs(folder / f"{name}.png",
-                                                             textures[name])
+                                                             textures[name], colour)
         rough8 = (textures["roughness"] // 257).astype(np.uint8)
         textures["metal_rough"] = np.stack([np.zeros_like(rough8), rough8, np.zeros_like(rough8)],
                                            axis=2)

@@ -3,11 +3,13 @@
 A 100-megapixel albedo is too large for a GPU texture (16384 px is the usual limit) and wasteful
 for a view from across the room. Two forms are written:
 
-* mip levels ``NAME_mip1.png``, ``NAME_mip2.png``... halving (area average) down to
-  ``MIP_MIN_SIZE``; a renderer picks the level its viewing distance needs;
+* mip levels ``NAME_mip1.png``, ``NAME_mip2.png``... halving (area average; in linear light
+  for sRGB-encoded colour) down to ``MIP_MIN_SIZE``; a renderer picks the level its viewing
+  distance needs;
 * for maps larger than ``MAX_TEXTURE_SIZE`` (or on request), a tiled (256 x 256), deflate-
   compressed, BigTIFF pyramid through libvips (Martinez and Cupitt 2005), which image servers and
-  viewers stream tile by tile without reading the whole map.
+  viewers stream tile by tile without reading the whole map (its levels are libvips's, which
+  average the code values, as image servers' do).
 
 References
 ----------
@@ -37,34 +39,53 @@ TIFF_TILE = 256
 """Tile side of the pyramidal TIFF, pixels."""
 
 
-def mip_levels(pixels: np.ndarray, min_size: int = MIP_MIN_SIZE):
+def _linear(pixels: np.ndarray, srgb: bool) -> np.ndarray:
+    """Integer ``pixels`` as float32 in [0, 1], decoded to linear light when ``srgb``."""
+    from lightsim.display import srgb_decode
+
+    values = pixels.astype(np.float32) / np.iinfo(pixels.dtype).max
+    return srgb_decode(values).astype(np.float32) if srgb else values
+
+
+def _encoded(values: np.ndarray, dtype, srgb: bool) -> np.ndarray:
+    from lightsim.display import srgb_encode
+
+    values = np.clip(srgb_encode(values) if srgb else values, 0.0, 1.0)
+    return np.round(values * np.iinfo(dtype).max).astype(dtype)
+
+
+def mip_levels(pixels: np.ndarray, min_size: int = MIP_MIN_SIZE, srgb: bool = False):
     """Yield (level, image) for level 1, 2, ...: halved by area averaging until the longer side
-    is at most ``min_size``."""
+    is at most ``min_size``. ``srgb``: (H, W, C) uint8 or uint16 ``pixels`` are sRGB-encoded
+    colour, averaged in linear light (a pixel checkerboard of 0 and 255 halves to 188, not the
+    128 that averaging the code values gives: a fine dark-light texture seen from afar keeps
+    its brightness)."""
     import cv2
 
-    level, image = 1, pixels
+    level, image = 1, (_linear(pixels, srgb) if srgb else pixels)
     while max(image.shape[:2]) > min_size:
         h, w = image.shape[:2]
         image = cv2.resize(image, (max(1, w // 2), max(1, h // 2)), interpolation=cv2.INTER_AREA)
-        yield level, image
+        yield level, (_encoded(image, pixels.dtype, srgb) if srgb else image)
         level += 1
 
 
-def fit_texture(pixels: np.ndarray) -> np.ndarray:
+def fit_texture(pixels: np.ndarray, srgb: bool = False) -> np.ndarray:
     """The first mip level (the map itself included) whose longer side is at most
     ``MAX_TEXTURE_SIZE``."""
     if max(pixels.shape[:2]) <= MAX_TEXTURE_SIZE:
         return pixels
-    return next(image for _, image in mip_levels(pixels, 0)
+    return next(image for _, image in mip_levels(pixels, 0, srgb)
                 if max(image.shape[:2]) <= MAX_TEXTURE_SIZE)
 
 
-def write_mip_pngs(path: Path, pixels: np.ndarray) -> list[str]:
-    """Write ``path`` (level 0) and its mip levels beside it; returns the levels' file names."""
+def write_mip_pngs(path: Path, pixels: np.ndarray, srgb: bool = False) -> list[str]:
+    """Write ``path`` (level 0) and its mip levels beside it (averaged in linear light when
+    ``srgb``); returns the levels' file names."""
     path = Path(path)
     write_png(path, pixels)
     names = []
-    for level, image in mip_levels(pixels):
+    for level, image in mip_levels(pixels, srgb=srgb):
         name = f"{path.stem}_mip{level}.png"
         write_png(path.with_name(name), image)
         names.append(name)
