@@ -248,7 +248,10 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
     """The chart to a profile (:func:`capture_pipeline.colour.calibrate.calibrate_chart`), and
     every frame of the rig through it into linear sRGB: 16-bit PNGs scaled by one factor for
     all frames, with a copy of the manifest whose LED intensities carry that factor and the
-    profile's gain on the chart's white patch, so photometric stereo's albedo keeps its scale."""
+    profile's gain on the chart's white patch, so photometric stereo's albedo keeps its scale.
+    The session's flat frames go through the same profile and scale into ``flat/`` (the
+    frames are divided by them, which a 3 x 3 or root-polynomial profile does not commute
+    with), and photometric stereo reads them there."""
     from capture_pipeline.colour.apply import to_space
     from capture_pipeline.colour.calibrate import calibrate_chart
     from capture_pipeline.colour.chart import sample_chart
@@ -258,9 +261,6 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
     from capture_pipeline.ps.manifest import manifest_layout, read_manifest_file
     from lightsim.atomic import write_text_atomic
 
-    if session.get("flat"):
-        raise ValueError("a colour stage with flat frames is not supported yet: correct the "
-                         "flat frames with `capture colour apply` and give them uncorrected")
     options = session["colour"]
     transfer = options.get("transfer", "linear")      # a rig's frames are linear by contract
     corners = None if options.get("corners") is None else np.asarray(options["corners"], float)
@@ -281,11 +281,21 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
         layout = manifest_layout(capture["rig"])
         captures.append((folder / name, capture["rig"],
                          [Path(layout["folder"]) / n for n in layout["names"]]))
-    # one scale for every frame of every tile, so the tiles keep their relative exposure
-    brightest = max(float(corrected(path).max()) for _, _, frames in captures
-                    for path in frames)
+    flats = _flat_frames(session["flat"]) if session.get("flat") else []
+    # one scale for every frame of every tile (and the flat frames), so the tiles keep their
+    # relative exposure and nothing is clipped
+    brightest = max(float(corrected(path).max()) for path in
+                    [p for _, _, frames in captures for p in frames] + flats)
     scale = 1.0 / max(brightest, 1e-12)
     factor = gain * scale
+    if flats:           # the same profile: photometric stereo divides frames by flat frames
+        (folder / "flat").mkdir(parents=True, exist_ok=True)
+        for path in flats:
+            write_png(folder / "flat" / f"{path.stem}.png",
+                      np.round(np.clip(corrected(path) * scale, 0.0, 1.0) * 65535
+                               ).astype(np.uint16))
+        write_text_atomic(folder / "flat" / "filenames.txt",
+                          "".join(f"{path.stem}.png\n" for path in flats))
     for target, rig, frames in captures:
         (target / "frames").mkdir(parents=True, exist_ok=True)
         for path in frames:
@@ -306,9 +316,23 @@ def _stage_colour(session, folder: Path, progress: bool) -> dict:
                "frames": sum(len(frames) for _, _, frames in captures),
                "space": "linear sRGB (D65, Bradford from D50)",
                "white_patch_gain": gain, "frame_scale": scale,
-               "led_intensity_factor": factor}
+               "led_intensity_factor": factor,
+               "flat": str(folder / "flat") if flats else None, "flat_frames": len(flats)}
     write_text_atomic(folder / "colour.json", json.dumps(summary, indent=2) + "\n")
     return summary
+
+
+def _flat_frames(folder) -> list:
+    """The flat target's frames of a session (``filenames.txt`` in ``folder``), in order."""
+    listing = Path(folder) / "filenames.txt"
+    if not listing.is_file():
+        raise ValueError(f"{listing}: the flat frames need a filenames.txt (one per light, in "
+                         "the frames' order)")
+    paths = [Path(folder) / name for name in listing.read_text().split()]
+    missing = [str(p) for p in paths if not p.is_file()]
+    if missing:
+        raise ValueError(f"{listing}: {missing[0]} does not exist")
+    return paths
 
 
 def _stage_lights(session, folder: Path, progress: bool) -> dict:
@@ -375,7 +399,9 @@ def _stage_ps(session, folder: Path, progress: bool) -> dict:
             continue
         reports.append(run_photometric_stereo(
             dataset, target, options["method"], force=False,
-            flat=session.get("flat"), flat_mode=options.get("flat_mode", "radiometric"),
+            flat=(str(folder.parent / "colour" / "flat") if "colour" in session and
+                  session.get("flat") else session.get("flat")),
+            flat_mode=options.get("flat_mode", "radiometric"),
             ior=float(options.get("ior", session["painting"].get("ior",
                                                                  IOR_BY_SUPPORT[support]))),
             memory=options.get("memory", "6GB"), progress=progress,

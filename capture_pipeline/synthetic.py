@@ -26,7 +26,7 @@ import numpy as np
 
 __all__ = ["CAMERA_CROSSTALK", "PIGMENTS", "chart_image", "distant_directions", "framed_painting",
            "paint_texture", "painted_panel", "render_capture_session", "render_sphere_session",
-           "render_tiled_session", "rig_leds"]
+           "render_tiled_session", "rig_leds", "vignetting_field"]
 
 PIGMENTS = {
     "lead white": (0.80, 0.78, 0.72), "vermilion": (0.55, 0.08, 0.05),
@@ -240,23 +240,15 @@ def _panel_mesh(mi, relief, pitch_mm, albedo, alpha, ior):
     return mesh
 
 
-def _render_rig(out: Path, albedo, relief, pitch_mm: float, alpha: float, ior: float,
-                noise: float, spp: int, seed: int, progress=None, crosstalk=None) -> list:
-    """The rig's 32 frames of a panel (``frames/000.png ...``, noisy 16-bit linear) and its
-    manifest ``rig.json`` (LED intensities calibrated so that the albedo is the reflectance);
-    returns the frames' names."""
-    import cv2
-
-    from lightsim.atomic import atomic_path, write_text_atomic
-    from lightsim.mitsuba.variant import mitsuba
-
-    mi, _ = mitsuba()
-    h, w = relief.shape
+def _rig_frames(mi, albedo, relief, pitch_mm: float, alpha: float, ior: float, spp: int,
+                seed: int, progress=None, view_px=None) -> np.ndarray:
+    """(32, H, W, 3) the rig's frames of a surface, in Mitsuba's units (1 W/sr LEDs, metres),
+    its middle (H, W) = ``view_px`` (all of it by default) in view."""
+    h, w = view_px or relief.shape
     mesh = _panel_mesh(mi, relief, pitch_mm, albedo, alpha, ior)
-    leds = rig_leds()
     sensor = _looking_down(mi, w, h, w * pitch_mm / 2000.0, 1.0, spp, seed)
     frames = []
-    for k, led in enumerate(leds):
+    for k, led in enumerate(rig_leds()):
         scene = mi.load_dict({"type": "scene", "integrator": {"type": "direct"}, "panel": mesh,
                               "led": {"type": "point", "position": [float(v) for v in led / 1000],
                                       "intensity": {"type": "rgb", "value": [1.0, 1.0, 1.0]}},
@@ -264,27 +256,75 @@ def _render_rig(out: Path, albedo, relief, pitch_mm: float, alpha: float, ior: f
         frames.append(np.array(mi.render(scene, seed=k), dtype=np.float64))
         if progress is not None:
             progress(k)
-    frames = np.array(frames)
-    if crosstalk is not None:
-        frames = frames @ np.asarray(crosstalk, float).T
-    brightest = float(frames.max())
+    return np.array(frames)
+
+
+def vignetting_field(shape, strength) -> np.ndarray:
+    """(H, W, C) a lens's light falloff, ``1 - strength (r / r_corner)^2`` about the centre;
+    ``strength`` a number or one per camera channel (a lens's colour shading)."""
+    h, w = shape
+    y, x = np.mgrid[0:h, 0:w]
+    r2 = ((x - (w - 1) / 2) ** 2 + (y - (h - 1) / 2) ** 2) / (((w - 1) / 2) ** 2
+                                                              + ((h - 1) / 2) ** 2)
+    return 1.0 - np.atleast_1d(np.asarray(strength, float)) * r2[..., None]
+
+
+def _write_frames(folder: Path, frames: np.ndarray, brightest: float, noise: float, seed: int,
+                  prefix: str = "") -> list:
+    """The frames over ``brightest`` with photon and read noise, as 16-bit PNGs
+    ``folder/{prefix}000.png ...``; returns their names relative to ``folder``."""
+    import cv2
+
+    from lightsim.atomic import atomic_path
+
     rng = np.random.default_rng(seed + 1)
     electrons = 20000.0                        # full well: photon noise 0.7 % at the top
     noisy = rng.poisson(np.clip(frames / brightest, 0, None) * electrons) / electrons
     noisy = noisy + rng.normal(0.0, noise, noisy.shape)
-    (out / "frames").mkdir(parents=True, exist_ok=True)
+    (folder / prefix).mkdir(parents=True, exist_ok=True)
     names = []
     for k, frame in enumerate(np.clip(noisy, 0, 1)):
-        name = f"frames/{k:03d}.png"
-        with atomic_path(out / name, suffix=".png") as tmp:
+        name = f"{prefix}{k:03d}.png"
+        with atomic_path(folder / name, suffix=".png") as tmp:
             cv2.imwrite(str(tmp), np.round(frame[..., ::-1] * 65535).astype(np.uint16))
         names.append(name)
+    return names
+
+
+def _render_rig(out: Path, albedo, relief, pitch_mm: float, alpha: float, ior: float,
+                noise: float, spp: int, seed: int, progress=None, crosstalk=None,
+                vignetting: float = 0.0, flat: bool = False) -> list:
+    """The rig's 32 frames of a panel (``frames/000.png ...``, noisy 16-bit linear) and its
+    manifest ``rig.json`` (LED intensities calibrated so that the albedo is the reflectance
+    at the frame's centre); with ``flat``, the same rig's frames of a flat matte target of
+    reflectance 0.8 (``flat/``, with ``filenames.txt``, exposed on their own). ``vignetting``:
+    both through the lens's falloff (:func:`vignetting_field`). Returns the frames' names."""
+    from lightsim.atomic import write_text_atomic
+    from lightsim.mitsuba.variant import mitsuba
+
+    mi, _ = mitsuba()
+    falloff = vignetting_field(relief.shape, vignetting)[None]
+
+    def through_the_camera(frames):
+        return (frames if crosstalk is None else frames @ np.asarray(crosstalk, float).T)
+
+    frames = through_the_camera(_rig_frames(mi, albedo, relief, pitch_mm, alpha, ior, spp,
+                                            seed, progress))
+    brightest = float(frames.max())
+    names = _write_frames(out, frames * falloff, brightest, noise, seed, "frames/")
+    if flat:
+        larger = (relief.shape[0] + 8, relief.shape[1] + 8)   # a target wider than the view
+        target = through_the_camera(_rig_frames(mi, np.full(larger + (3,), 0.8),
+                                                np.zeros(larger), pitch_mm, 0.0, ior, spp,
+                                                seed + 7, view_px=relief.shape)) * falloff
+        flats = _write_frames(out / "flat", target, float(target.max()), noise, seed + 7)
+        write_text_atomic(out / "flat" / "filenames.txt", "\n".join(flats) + "\n")
     # Mitsuba's pixel is (rho / pi) I cos / d^2 (W/sr, m); over the brightest pixel and in mm:
     intensity = float(1e6 / (math.pi * brightest))
     manifest = {"camera": {"pixel_size_mm": pitch_mm}, "plane_z_mm": 0.0,
                 "images": [{"file": name, "leds": [{"position_mm": [float(v) for v in led],
                                                     "intensity": [intensity] * 3}]}
-                           for name, led in zip(names, leds)]}
+                           for name, led in zip(names, rig_leds())]}
     write_text_atomic(out / "rig.json", json.dumps(manifest, indent=1) + "\n")
     return names
 
@@ -292,7 +332,8 @@ def _render_rig(out: Path, albedo, relief, pitch_mm: float, alpha: float, ior: f
 def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha: float = 0.25,
                            ior: float = 1.55, noise: float = 0.002, spp: int = 16,
                            seed: int = 0, support: str = "wood", progress=None,
-                           crosstalk: np.ndarray | None = None, force: bool = False) -> dict:
+                           crosstalk: np.ndarray | None = None, vignetting=0.0,
+                           flat: bool = False, force: bool = False) -> dict:
     """Render the panel's frames, rig manifest, session file and truth maps into ``out``, as
     one output set (:class:`lightsim.output.OutputSet`; existing ones replaced with ``force``).
 
@@ -310,6 +351,11 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
         A camera's raw RGB from linear sRGB (e.g. :data:`CAMERA_CROSSTALK`): the frames are
         written in it, with ``chart.png``, a ColorChecker shot by the same camera, and the
         session gets a colour stage that calibrates it.
+    vignetting : float or (3,) floats
+        The lens's light falloff at the frame's corners, one for all or one per camera channel
+        (:func:`vignetting_field`).
+    flat : bool
+        Also the rig's frames of a flat matte target (``flat/``, the session's ``flat``).
 
     Returns
     -------
@@ -317,13 +363,13 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
     """
     from lightsim.output import OutputSet
 
-    output = OutputSet(out, ["session.yaml", "rig.json", "frames", "truth", "chart.png"],
-                       force)
+    output = OutputSet(out, ["session.yaml", "rig.json", "frames", "truth", "chart.png",
+                             "flat"], force)
     h, w = size_px
     albedo, relief = painted_panel(h, w, pitch_mm, strokes=max(8, h * w // 200), seed=seed)
     with output as out:
         _write_session(out, albedo, relief, pitch_mm, alpha, ior, noise, spp, seed, support,
-                       progress, crosstalk)
+                       progress, crosstalk, vignetting, flat)
     out = output.folder
     return {"frames": len(rig_leds()), "size_px": [w, h], "size_mm": [(w - 1) * pitch_mm,
                                                                       (h - 1) * pitch_mm],
@@ -332,14 +378,14 @@ def render_capture_session(out, size_px=(96, 128), pitch_mm: float = 0.5, alpha:
 
 
 def _write_session(out: Path, albedo, relief, pitch_mm, alpha, ior, noise, spp, seed, support,
-                   progress, crosstalk) -> None:
+                   progress, crosstalk, vignetting=0.0, flat=False) -> None:
     import cv2
 
     from lightsim.atomic import atomic_path, write_text_atomic
 
     h, w = albedo.shape[:2]
     _render_rig(out, albedo, relief, pitch_mm, alpha, ior, noise, spp, seed, progress,
-                crosstalk)
+                crosstalk, vignetting, flat)
     size_mm = [(w - 1) * pitch_mm, (h - 1) * pitch_mm]
     colour_stage = ""
     if crosstalk is not None:
@@ -353,7 +399,7 @@ def _write_session(out: Path, albedo, relief, pitch_mm, alpha, ior, noise, spp, 
         "# A synthetic painted panel rendered by capture_pipeline.synthetic\n"
         f"painting: {{title: Synthetic panel (seed {seed}), size_mm: [{size_mm[0]:g}, "
         f"{size_mm[1]:g}], support: {support}, ior: {ior}}}\n"
-        "rig: rig.json\n" + colour_stage +
+        "rig: rig.json\n" + colour_stage + ("flat: flat\n" if flat else "") +
         "photometric_stereo: {method: near}\n"
         "integration: {method: lsq}\n"))
     _write_truth(out / "truth", albedo, relief, pitch_mm, alpha)

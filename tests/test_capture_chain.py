@@ -222,3 +222,49 @@ def test_capture_run_of_a_tiled_panel_registers_and_mosaics_its_tiles(tmp_path, 
     message = capsys.readouterr().err
     assert "stage mosaic" in message and "tiles [1] match no neighbour" in message
     assert (run / "ps" / ".stage.json").is_file()
+
+
+def test_the_colour_stage_takes_the_flat_frames_through_the_same_profile(tmp_path):
+    """Frames and flat frames (a matte target of reflectance 0.8 under each LED) taken by the
+    crosstalking camera through a lens whose falloff at the corners is 20, 30 and 45 % in the
+    camera's red, green and blue (colour shading): the colour stage profiles both, and
+    photometric stereo's flat-field correction then removes the falloff, colour and all: the
+    albedo over the truth at the corners is the centre's in each channel within 3 %
+    (measured 1.009, 1.011, 0.974). Without the flat frames the corners keep the falloff
+    (0.90, 0.80, 0.64); with the flat frames left in the camera's colours, divided into
+    profiled frames, the corners are tinted (1.040, 1.017, 0.925: fails)."""
+    from capture_pipeline.maps import read_map
+    from capture_pipeline.synthetic import (CAMERA_CROSSTALK, render_capture_session,
+                                            vignetting_field)
+
+    shading = (0.2, 0.3, 0.45)
+    facts = render_capture_session(tmp_path / "session", size_px=(72, 96), alpha=0.0, seed=3,
+                                   crosstalk=CAMERA_CROSSTALK, vignetting=shading, flat=True)
+    session = tmp_path / "session" / "session.yaml"
+    assert "flat: flat" in session.read_text()
+    plain = session.with_name("no_flat.yaml")
+    plain.write_text("".join(line for line in session.read_text().splitlines(keepends=True)
+                             if not line.startswith("flat:")))
+    assert main(["capture", "run", str(session), "--out", str(tmp_path / "with")]) == 0
+    assert main(["capture", "run", str(plain), "--out", str(tmp_path / "without")]) == 0
+    colour = json.loads((tmp_path / "with" / "colour" / "colour.json").read_text())
+    assert colour["flat_frames"] == 32
+    ps = json.loads((tmp_path / "with" / "ps" / "report.json").read_text())
+    assert "colour/flat" in json.dumps(ps)                  # read from the colour stage
+    truth = read_map(facts["truth"], "albedo")[0]
+    h, w = truth.shape[:2]
+    centre = (slice(h // 2 - 8, h // 2 + 8), slice(w // 2 - 8, w // 2 + 8))
+    corners = np.zeros((h, w), bool)
+    for rows in (slice(2, 14), slice(-14, -2)):
+        for cols in (slice(2, 14), slice(-14, -2)):
+            corners[rows, cols] = True
+    ratios = {}
+    for name in ("with", "without"):
+        ratio = read_map(tmp_path / name / "ps", "albedo")[0] / truth
+        ratios[name] = (np.median(ratio[corners], axis=0)
+                        / np.median(ratio[centre].reshape(-1, 3), axis=0))
+    falloff = vignetting_field((h, w), shading)
+    print(f"corner/centre albedo ratio: {ratios}, raw falloff "
+          f"{falloff[corners].mean(axis=0) / falloff[centre].reshape(-1, 3).mean(axis=0)}")
+    np.testing.assert_allclose(ratios["with"], 1.0, atol=0.03)
+    assert ratios["without"].min() < 0.7 and np.ptp(ratios["without"]) > 0.2
