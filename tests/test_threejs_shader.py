@@ -48,7 +48,11 @@ function texture(bytes) {{
 options.albedoMap = texture(options.albedoBytes);
 if (options.normalBytes) options.normalMap = texture(options.normalBytes);
 const scene = new THREE.Scene();
-scene.add(new THREE.Mesh(new THREE.PlaneGeometry(1.5, 1.5), lightsimMaterial(THREE, options)));
+const plane = new THREE.PlaneGeometry(1.5, 1.5);
+for (const [name, value] of Object.entries(options.attributes || {{}}))   // one value a vertex
+  plane.setAttribute(name, new THREE.Float32BufferAttribute(
+    Array.from({{length: plane.attributes.position.count}}, () => value).flat(), 4));
+scene.add(new THREE.Mesh(plane, lightsimMaterial(THREE, options)));
 renderer.setRenderTarget(target);
 renderer.render(scene, camera);
 const pixels = new Float32Array(size * size * 4);
@@ -146,3 +150,35 @@ def test_the_normal_map_on_webgl_matches_the_numpy_shader(served):
     # the plane's tangent is +X (u grows with x), its bitangent +Y
     assert _error(gpu, _reference(normal_local=decoded / np.linalg.norm(decoded))) < 0.002
     assert _error(gpu, _reference()) > 0.05                # the map ignored: caught
+
+
+def test_a_metal_reflects_the_baked_light_of_its_mirror_direction(served):
+    """A silver-like metal (F0 0.95, 0.93, 0.88; roughness 0.25) whose vertices carry an
+    irradiance E and a first moment M (light from over the camera's right shoulder): the
+    three.js module reflects ``F0 (c0 + g c . r)``, with ``(c0, c)`` the linear radiance of
+    :func:`lightsim.view.bake.linear_radiance`, ``r`` the mirror direction of each pixel's view
+    and ``g`` GGX's mean cosine at alpha 0.0625, within 0.2 % (measured 0.03 %); reflecting F0
+    of E / pi instead (the light as if from everywhere alike) is 51 % off."""
+    from lightsim.view.bake import linear_radiance
+
+    f0 = np.array([0.95, 0.93, 0.88])
+    irradiance = np.array([30.0, 28.0, 25.0, 40.0])
+    moment = np.array([[6.0, 5.5, 5.0, 8.0], [3.0, 2.8, 2.5, 4.0], [17.0, 16.0, 14.0, 23.0]])
+    gpu = _gpu(served, "metal_baked", {
+        "albedoBytes": list(ALBEDO_BYTES), "roughness": 0.25, "ior": 1.0, "lights": [],
+        "metalF0": list(f0), "bakedLight": True, "bakedMoments": True,
+        "attributes": {"_irradiance": list(irradiance), "_momentx": list(moment[0]),
+                       "_momenty": list(moment[1]), "_momentz": list(moment[2])}})
+    n = np.array([[0.0, 0.0, 1.0]])
+    c0, c = linear_radiance(irradiance[None, :3], moment[None, :, :3], n)
+    half = math.tan(math.radians(FOV_DEG / 2))
+    centres = ((np.arange(SIZE) + 0.5) / SIZE * 2 - 1) * half
+    x, y = np.meshgrid(centres, -centres)
+    position = np.stack([2 * x, 2 * y, np.zeros_like(x)], axis=-1)
+    view = CAMERA - position
+    view /= np.linalg.norm(view, axis=-1, keepdims=True)
+    mirror = view * np.array([-1.0, -1.0, 1.0])           # reflect(-v, n) for n = +z
+    g = np.interp(0.25**2, [0.0, 0.05, 0.1], [1.0, 0.978, 0.939])
+    expected = f0 * np.clip(c0[0] + g * (mirror @ c[0]), 0, None)
+    assert _error(gpu, expected) < 0.002, _error(gpu, expected)
+    assert _error(gpu, np.broadcast_to(f0 * irradiance[:3] / np.pi, gpu.shape)) > 0.05

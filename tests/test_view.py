@@ -522,3 +522,25 @@ def test_texture_levels_are_averaged_in_linear_light_and_written_once(viewer):
             for slot in ("albedoMap", "normalMap") if slot in m]
     assert set(uses) == set(data["textures"])
     assert max(uses.count(key) for key in uses) >= 10 * len(data["hypotheses"])
+
+
+def test_the_baked_metals_carry_the_first_moment_of_their_light(viewer):
+    """In the baked viewer every metal mesh (the gilt frames) has ``_MOMENTX/Y/Z`` beside its
+    irradiance (what its shader reflects from the mirror direction), and no other mesh does."""
+    import base64
+    import json as json_module
+    import struct
+
+    from lightsim.view.snapshot import viewer_data
+
+    out, _ = viewer
+    hypothesis = viewer_data(out)["hypotheses"]["night_candles"]
+    glb = base64.b64decode(hypothesis["glb"])
+    length = struct.unpack_from("<I", glb, 12)[0]
+    document = json_module.loads(glb[20:20 + length])
+    metals = {str(i) for i, m in enumerate(hypothesis["materials"]) if m.get("metalF0")}
+    assert metals
+    for mesh in document["meshes"]:
+        names = set(mesh["primitives"][0]["attributes"])
+        assert ({"_MOMENTX", "_MOMENTY", "_MOMENTZ"} <= names) == (mesh["name"] in metals), \
+            (mesh["name"], names)

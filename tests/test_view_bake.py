@@ -116,6 +116,69 @@ def test_a_flame_is_left_to_the_viewer(flames_left_to_the_viewer):
     assert xyz[:, 1].mean() == pytest.approx(_flat_spectrum_factors()[1] * exact, rel=0.02)
 
 
+@pytest.mark.parametrize("flames_left_to_the_viewer", [True, False])
+def test_the_first_moment_of_a_flame_seen_from_the_wall_is_the_closed_form(
+        flames_left_to_the_viewer):
+    """The same sphere: from the wall the flame fills a cap of half-angle a about the normal
+    (sin a = r / R) and the lit wall the rest, so the light's first moment lies along the
+    normal, ``M_n = 2 pi / 3 (W cos^3 a + L_f (1 - cos^3 a))`` (the flame's ``L_f`` 0 when it
+    is left to the viewer), and across it is zero."""
+    from lightsim.exr import XYZ_TO_REC709
+    from lightsim.mitsuba.interior import scene_flames
+    from lightsim.view.bake import irradiance_at, linear_radiance
+
+    mi = _mi()
+    rho, radiance, r = 0.5, 100.0, 0.2
+    scene = mi.load_dict({
+        "type": "scene",
+        "shell": {"type": "sphere", "radius": 1.0, "flip_normals": True,
+                  "bsdf": {"type": "diffuse", "reflectance": {"type": "spectrum", "value": rho}}},
+        "flame": {"type": "sphere", "center": [0, 0, 0], "radius": r,
+                  "bsdf": {"type": "diffuse", "reflectance": 0.0},
+                  "emitter": {"type": "area", "radiance": {"type": "spectrum",
+                                                           "value": radiance}}}})
+    flames = [(np.asarray(f.centre), f.radius) for f in scene_flames(scene)]
+    points, normals = _wall_points()
+    traced, _, _, moment = irradiance_at(
+        scene, _integrator(), points, normals, spp=256, moments=True,
+        flames=flames if flames_left_to_the_viewer else ())
+    f = r * r
+    wall = rho * radiance * f / (1 - rho * (1 - f))
+    flame = 0.0 if flames_left_to_the_viewer else radiance
+    cos3 = (1 - f) ** 1.5
+    exact = 2 * math.pi / 3 * (wall * cos3 + flame * (1 - cos3))
+    y = _flat_spectrum_factors()[1]
+    m = moment[..., :3] @ np.linalg.inv(XYZ_TO_REC709)[1]                      # (N, 3): the Y channel's moment
+    along = np.sum(m * normals, axis=1)
+    across = np.linalg.norm(m - along[:, None] * normals, axis=1)
+    # measured: within 0.3 % (flame left out) and 1 % (counted)
+    assert along.mean() == pytest.approx(y * exact, rel=0.02), (along.mean(), y * exact)
+    assert across.mean() < 0.1 * abs(along.mean())
+    c0, c = linear_radiance(traced, moment, normals)
+    # the linear model of the field: brighter along the normal where the flame is counted
+    c_n = np.sum(c[..., 1] * normals, axis=1)
+    assert (c_n.mean() > 0) == (not flames_left_to_the_viewer)
+
+
+def test_the_linear_model_of_a_linear_field_is_itself():
+    """A radiance ``L(w) = c0 + c . w`` over the hemisphere, integrated by quadrature (E and M),
+    is given back by :func:`linear_radiance` to 1e-4."""
+    from lightsim.view.bake import linear_radiance
+
+    theta, phi = np.meshgrid((np.arange(400) + 0.5) * (np.pi / 2) / 400,
+                             (np.arange(800) + 0.5) * 2 * np.pi / 800, indexing="ij")
+    w = np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], -1)
+    dw = np.sin(theta) * (np.pi / 2 / 400) * (2 * np.pi / 800)
+    c0, c = 2.0, np.array([0.3, -0.5, 0.8])
+    field = c0 + w @ c
+    irradiance = np.sum(field * w[..., 2] * dw)
+    moment = np.einsum("ab,abi->i", field * w[..., 2] * dw, w)
+    got0, got = linear_radiance(np.array([[irradiance]]), moment[None, :, None],
+                                np.array([[0.0, 0.0, 1.0]]))
+    assert got0[0, 0] == pytest.approx(c0, rel=1e-4)
+    np.testing.assert_allclose(got[0, :, 0], c, atol=1e-4)
+
+
 def test_the_filter_keeps_a_ramp_and_does_not_cross_a_corner():
     """Irradiance rising linearly along a floor is kept inside it (a symmetric filter keeps a
     linear function); the wall beside it, another normal, is not mixed in, nor a shelf 5 cm

@@ -123,7 +123,8 @@ def _view(args) -> int:
     for name, why in result["missing"].items():
         print(f"not in the viewer: {name} ({why})", file=sys.stderr)
     if result["metals"]:
-        print(f"shown as plain metals (no coat glint; the baked light reflected uniformly): "
+        print(f"shown as plain metals (no coat glint; the baked light reflected from the "
+              f"mirror direction, a linear model of it at each vertex): "
               f"{', '.join(result['metals'])}", file=sys.stderr)
     if args.snapshot:
         from lightsim.view.snapshot import snapshot_viewer

@@ -184,11 +184,17 @@ void LightsimShade_half(half3 WorldPosition, half3 WorldNormal, half3 CameraPosi
 _THREE_VERTEX = """\
 in vec4 _irradiance;             // baked irradiance of the front (lux: linear Rec.709, scotopic)
 in vec4 _irradianceback;         // and of the back (lightsim view's light bake)
+in vec4 _momentx;                // a metal's: the front's light's first moment, x, y, z
+in vec4 _momenty;                //   (integral L w cos, world axes; the four channels)
+in vec4 _momentz;
 out vec3 vWorldPosition;
 out vec3 vWorldNormal;
 out vec2 vUv;
 out vec4 vIrradiance;
 out vec4 vIrradianceBack;
+out vec4 vMomentX;
+out vec4 vMomentY;
+out vec4 vMomentZ;
 void main() {
     vec4 world = modelMatrix * vec4(position, 1.0);
     vWorldPosition = world.xyz;
@@ -196,6 +202,9 @@ void main() {
     vUv = uv;
     vIrradiance = _irradiance;
     vIrradianceBack = _irradianceback;
+    vMomentX = _momentx;
+    vMomentY = _momenty;
+    vMomentZ = _momentz;
     gl_Position = projectionMatrix * viewMatrix * world;
 }
 """
@@ -216,6 +225,7 @@ uniform float coatExternal;      // its cosine-weighted external reflectance (di
 uniform bool metal;              // a metal: no diffuse, Schlick's Fresnel of metalF0
 uniform vec3 metalF0;            // its normal-incidence reflectance, linear Rec.709
 uniform bool bakedLight;         // add the vertices' baked irradiance (diffuse only)
+uniform bool bakedMoments;       // a metal's front has its light's first moment too
 uniform vec3 bakedRodWeights;    // scotopic albedo = dot(w, albedo) under the baked light
 uniform bool scotopicAlpha;      // alpha = scotopic luminance (else 1)
 uniform int lightCount;
@@ -235,7 +245,34 @@ in vec3 vWorldNormal;
 in vec2 vUv;
 in vec4 vIrradiance;
 in vec4 vIrradianceBack;
+in vec4 vMomentX;
+in vec4 vMomentY;
+in vec4 vMomentZ;
 out vec4 fragColor;
+
+float lobeMeanCosine(float alpha) {
+    // the mean cosine about the mirror direction of GGX's reflected directions (normal view,
+    // sampled numerically), which scales the linear term of the reflected light
+    float a[7] = float[7](0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.8);
+    float g[7] = float[7](1.0, 0.978, 0.939, 0.852, 0.771, 0.649, 0.540);
+    for (int i = 1; i < 7; ++i)
+        if (alpha <= a[i]) return mix(g[i - 1], g[i], (alpha - a[i - 1]) / (a[i] - a[i - 1]));
+    return mix(0.540, 0.5, clamp((alpha - 0.8) / 0.2, 0.0, 1.0));
+}
+
+vec4 reflectedBakedLight(vec3 n, vec3 v, float r, vec4 e) {
+    // the baked light as L(w) = c0 + c . w over the hemisphere (from E and the first moment M:
+    // lightsim.view.bake.linear_radiance), seen in the mirror direction, the lobe's spread
+    // shrinking the linear term
+    vec4 mn = vMomentX * n.x + vMomentY * n.y + vMomentZ * n.z;
+    vec4 c0 = (9.0 * e - 12.0 * mn) / PI;
+    vec4 cn = (18.0 * mn - 12.0 * e) / PI;
+    vec3 w = reflect(-v, n);
+    float wn = dot(w, n);
+    vec3 wt = w - wn * n;
+    vec4 mt = vMomentX * wt.x + vMomentY * wt.y + vMomentZ * wt.z;   // M . w_t = M_t . w_t
+    return max(c0 + lobeMeanCosine(r * r) * (cn * wn + 4.0 / PI * mt), 0.0);
+}
 
 float spotFalloff(int i, vec3 l) {
     // Mitsuba's spot: 1 inside the beam, linear in angle to 0 at the cutoff
@@ -314,11 +351,18 @@ void main() {
     }
     if (bakedLight && cosV > 0.0) {  // the bounced light, the sky and the sun: diffuse
         vec4 e = back ? vIrradianceBack : vIrradiance;
-        // a metal reflects its F0 of the baked light as if it came from everywhere alike
-        vec3 reflecting = metal ? metalF0 : albedo * (coated ? (1.0 - coatExternal) * viewOut
-                                                              : 1.0);
-        radiance += reflecting / PI * e.rgb;
-        scotopic += dot(bakedRodWeights, reflecting) / PI * e.a;
+        if (metal && bakedMoments && !back) {   // F0 of the light from its mirror direction
+            vec4 seen = reflectedBakedLight(n, v, r, e);
+            radiance += metalF0 * seen.rgb;
+            scotopic += dot(bakedRodWeights, metalF0) * seen.a;
+        } else {
+            // a metal without moments reflects its F0 of the baked light as if it came from
+            // everywhere alike
+            vec3 reflecting = metal ? metalF0 : albedo * (coated ? (1.0 - coatExternal) *
+                                                                   viewOut : 1.0);
+            radiance += reflecting / PI * e.rgb;
+            scotopic += dot(bakedRodWeights, reflecting) / PI * e.a;
+        }
     }
     // cd/m^2 (and scotopic cd/m^2): tone-map before display
     fragColor = vec4(radiance, scotopicAlpha ? scotopic : 1.0);
@@ -381,7 +425,9 @@ function luminaireUniforms(THREE, lights) {{
 // b], for a spot axis: [x, y, z] and cone: [cutoff, beam] half-angles in radians, for a
 // luminaire distribution: 73 rows (C 0..360 by 5 deg) of 181 values (gamma 0..180 by 1 deg) of
 // I / I_peak and toLocal: the rows of its world-to-local rotation}}] (at most MAX_LIGHTS); bakedLight (false: the geometry's _irradiance and _irradianceback vertex
-// attributes, lux, added as diffuse light) with bakedRodWeights; scotopicAlpha (false: the
+// attributes, lux, added as diffuse light) with bakedRodWeights; bakedMoments (false: a
+// metal's _momentx/y/z attributes, the first moment of its front's baked light, which it then
+// reflects from its mirror direction); scotopicAlpha (false: the
 // scotopic luminance in alpha, for a mesopic display pass).
 export function lightsimUniforms(THREE, options) {{
   const lights = options.lights || [];
@@ -402,6 +448,7 @@ export function lightsimUniforms(THREE, options) {{
     metal: {{value: Boolean(options.metalF0)}},
     metalF0: {{value: new THREE.Vector3(...(options.metalF0 || [0, 0, 0]))}},
     bakedLight: {{value: Boolean(options.bakedLight)}},
+    bakedMoments: {{value: Boolean(options.bakedMoments)}},
     bakedRodWeights: {{value: new THREE.Vector3(...(options.bakedRodWeights || [0, 0, 0]))}},
     scotopicAlpha: {{value: Boolean(options.scotopicAlpha)}},
     lightCount: {{value: lights.length}},

@@ -43,7 +43,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = ["BAKE_SPP", "SMOOTH_M", "PLANE_M", "INSET_M", "SUN_LEVELS", "viewer_sensitivities",
-           "irradiance_at",
+           "irradiance_at", "linear_radiance",
            "sun_irradiance_at", "smooth_coplanar", "inset_points", "split_faces",
            "refine_sun_edges"]
 
@@ -101,7 +101,7 @@ def _cosine_directions(normals: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 def irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray,
                   spp: int = BAKE_SPP, seed: int = 0, progress=None,
-                  flames=()) -> tuple[np.ndarray, np.ndarray]:
+                  flames=(), moments: bool = False) -> tuple:
     """The ray-traced and the sun's irradiance at ``points`` facing ``normals``.
 
     Parameters
@@ -128,6 +128,10 @@ def irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray,
     spectrum : (471,) float
         The mean over the points of the spectral irradiance (W m^-2 nm^-1 on 360-830 nm), the
         colour of the baked light (:func:`lightsim.view.scotopic.rod_weights`).
+    moment : (N, 3, 4) float
+        With ``moments``: the ray-traced light's first moment ``integral of L(x, w) w cos(theta)
+        dw`` (world x, y, z; the four channels), which with ``E`` gives the light's linear
+        model in direction (:func:`linear_radiance`).
     """
     import mitsuba as mi
 
@@ -140,6 +144,7 @@ def irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray,
     rng = np.random.default_rng(seed)
     origins = _offset(points, normals)
     sums = np.zeros((len(points), 4))
+    first = np.zeros((len(points), 3, 4))
     bins, counts = np.zeros(len(weights)), np.zeros(len(weights))
     per_call = max(1, _RAYS_PER_CALL // spp)
     sampler = mi.load_dict({"type": "independent"})
@@ -169,6 +174,8 @@ def irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray,
         np.add.at(bins, index.ravel(), values.ravel())
         np.add.at(counts, index.ravel(), 1.0)
         sums[rows] += channels.reshape(-1, spp, 4).sum(axis=1)
+        if moments:
+            first[rows] += np.einsum("mi,mc->mic", d, channels).reshape(-1, spp, 3, 4).sum(1)
         if progress:
             progress.end_pass(progress.done + rows.stop - rows.start)
     traced = np.pi * sums / spp
@@ -176,7 +183,29 @@ def irradiance_at(scene, integrator, points: np.ndarray, normals: np.ndarray,
     sun, sun_spectrum = sun_irradiance_at(scene, integrator, points, normals)
     spectrum = spectrum + sun_spectrum
     traced[:, :3] = xyz_to_rec709(traced[:, :3])
-    return traced, sun, spectrum
+    if not moments:
+        return traced, sun, spectrum
+    first = np.pi * first / spp
+    first[..., :3] = xyz_to_rec709(first[..., :3])
+    return traced, sun, spectrum, first
+
+
+def linear_radiance(irradiance: np.ndarray, moment: np.ndarray, normals: np.ndarray):
+    """``(c0, c)``: the radiance ``L(w) = c0 + c . w`` over the hemisphere of ``normals``
+    (N, 3) that has the irradiance ``E = integral L cos`` (N, C) and first moment
+    ``M = integral L w cos`` (N, 3, C) given: along the normal ``E = pi c0 + 2 pi / 3 c_n``
+    and ``M_n = 2 pi / 3 c0 + pi / 2 c_n``, across it ``M_t = pi / 4 c_t``, so
+
+        c0 = (9 E - 12 M_n) / pi,   c_n = (18 M_n - 12 E) / pi,   c_t = 4 M_t / pi.
+
+    An isotropic field (``M = 2 E n / 3``) gives ``c0 = E / pi``, ``c = 0``. Returns (N, C) and
+    (N, 3, C). (The viewer's metals reflect ``c0 + g c . r`` in their mirror direction r.)"""
+    n = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    m_n = np.einsum("nic,ni->nc", moment, n)
+    c0 = (9.0 * irradiance - 12.0 * m_n) / np.pi
+    c_n = (18.0 * m_n - 12.0 * irradiance) / np.pi
+    tangential = moment - n[..., None] * m_n[:, None, :]
+    return c0, 4.0 * tangential / np.pi + n[..., None] * c_n[:, None, :]
 
 
 def _offset(points: np.ndarray, normals: np.ndarray) -> np.ndarray:

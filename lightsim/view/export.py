@@ -331,13 +331,15 @@ def _sky_texture(mi, scene, integrator) -> dict | None:
             "rgba": base64.b64encode(rgba.tobytes()).decode("ascii")}
 
 
-def _bake(scene, integrator, meshes, settings: dict) -> list:
+def _bake(scene, integrator, meshes, settings: dict, metals=()) -> list:
     """Every mesh's ``_IRRADIANCE`` (front) and ``_IRRADIANCEBACK`` vertex attributes:
     :mod:`lightsim.view.bake`'s irradiance, linear Rec.709 and scotopic lux (the back of an
     open mesh with an eighth of the rays, as it is seen from outside the room if at all; of a
-    closed mesh, never seen, zero); the triangles across a sunlit patch's edge are split
-    (:func:`lightsim.view.bake.refine_sun_edges`). Returns the baked light's rod weights
-    (:func:`lightsim.view.scotopic.rod_weights`)."""
+    closed mesh, never seen, zero), and for the meshes in ``metals`` ``_MOMENTX``, ``_MOMENTY``
+    and ``_MOMENTZ``, the first moment of the front's light (the sun's along its direction),
+    from which the viewer reflects the light of the mirror direction; the triangles across a
+    sunlit patch's edge are split (:func:`lightsim.view.bake.refine_sun_edges`). Returns the
+    baked light's rod weights (:func:`lightsim.view.scotopic.rod_weights`)."""
     import trimesh
 
     from lightsim.mitsuba.interior import scene_flames
@@ -356,7 +358,7 @@ def _bake(scene, integrator, meshes, settings: dict) -> list:
             backs.append((index, 1, inset, -n))
     spp = int(settings.get("spp", BAKE_SPP))
     seed = int(settings.get("seed", 0))
-    owners, traced, sun = [], [], []
+    owners, traced, sun, moments = [], [], [], []
     total = sum(len(p) for *_, p, _ in fronts + backs)
     with PassProgress(total, enabled=bool(settings.get("progress")),
                       what=f"baking {settings.get('label', 'the light')}",
@@ -364,38 +366,51 @@ def _bake(scene, integrator, meshes, settings: dict) -> list:
         for group, rays in ((fronts, spp), (backs, max(8, spp // 8))):
             if not group:
                 continue
-            t, s, spectrum = irradiance_at(scene, integrator,
-                                           np.concatenate([g[2] for g in group]),
-                                           np.concatenate([g[3] for g in group]), rays,
-                                           seed + len(owners), progress, flames)
+            t, s, spectrum, m = irradiance_at(scene, integrator,
+                                              np.concatenate([g[2] for g in group]),
+                                              np.concatenate([g[3] for g in group]), rays,
+                                              seed + len(owners), progress, flames,
+                                              moments=True)
             if not owners:
                 colour = spectrum           # the light of the room's visible side
             owners += [(index, side, len(p)) for index, side, p, _ in group]
             traced.append(t)
             sun.append(s)
+            moments.append(m.reshape(len(m), 12))
     points = np.concatenate([g[2] for g in fronts + backs])
     normals = np.concatenate([g[3] for g in fronts + backs])
     traced, sun = np.concatenate(traced), np.concatenate(sun)
-    smoothed = smooth_coplanar(points, normals, traced, float(settings.get("smooth_m",
-                                                                            SMOOTH_M)))
+    # the moments are filtered with the irradiance, as one field
+    smoothed = smooth_coplanar(points, normals, np.hstack([traced, np.concatenate(moments)]),
+                               float(settings.get("smooth_m", SMOOTH_M)))
     per_mesh, start = {}, 0
     for index, side, count in owners:
         rows = slice(start, start + count)
         start += count
-        per_mesh.setdefault(index, {})[side] = (smoothed[rows], sun[rows])
+        per_mesh.setdefault(index, {})[side] = (smoothed[rows, :4], sun[rows],
+                                                smoothed[rows, 4:])
+    sun_direction = (np.asarray(integrator.sun_dir, np.float64)     # zero without a sun
+                     if getattr(integrator, "n_portals", 0) and getattr(integrator, "sun", False)
+                     else np.zeros(3))
 
     def sun_at(p, n):
         return sun_irradiance_at(scene, integrator, p, n)[0]
 
     for index, sides in per_mesh.items():
         mesh, uvs = meshes[index]
-        front, front_sun = sides[0]
-        back = sum(sides[1]) if 1 in sides else np.zeros_like(front)
+        front, front_sun, front_moment = sides[0]
+        back = sides[1][0] + sides[1][1] if 1 in sides else np.zeros_like(front)
         mesh, uvs, values = refine_sun_edges(mesh, uvs, {"traced": front, "sun": front_sun,
-                                                         "back": back}, sun_at)
+                                                         "back": back, "moment": front_moment},
+                                             sun_at)
         mesh.vertex_attributes["_IRRADIANCE"] = (values["traced"] + values["sun"]).astype(
             np.float32)
         mesh.vertex_attributes["_IRRADIANCEBACK"] = values["back"].astype(np.float32)
+        if index in metals:
+            moment = values["moment"].reshape(-1, 3, 4) + sun_direction[None, :, None] * \
+                values["sun"][:, None, :]
+            for axis, name in enumerate("XYZ"):
+                mesh.vertex_attributes[f"_MOMENT{name}"] = moment[:, axis].astype(np.float32)
         meshes[index] = (mesh, uvs)
     return [float(w) for w in rod_weights(colour)]
 
@@ -465,7 +480,8 @@ def export_view(scene_path, variants: dict | None = None, camera: str | None = N
     baked = sky = None
     if bake is not None:
         mitsuba_scene, integrator = _mitsuba_scene(mi, translation)
-        baked = _bake(mitsuba_scene, integrator, meshes, bake)
+        baked = _bake(mitsuba_scene, integrator, meshes, bake,
+                      metals={i for i, entry in enumerate(entries) if entry.get("metal")})
         sky = _sky_texture(mi, mitsuba_scene, integrator)
     scene = trimesh.Scene()
     for index, (mesh, uv) in enumerate(meshes):

@@ -226,6 +226,7 @@ function start() {
           coatReflectance: entry.coatReflectance, coatInternal: entry.coatInternal,
           coatExternal: entry.coatExternal, metalF0: entry.metalF0 || null,
           bakedLight: Boolean(hypothesis.baked),
+          bakedMoments: Boolean(hypothesis.baked && entry.metalF0),
           bakedRodWeights: hypothesis.baked || [0, 0, 0], scotopicAlpha: true,
           lights: hypothesis.lights.slice(0, MAX_LIGHTS)});
         material.side = THREE.DoubleSide;
@@ -362,19 +363,25 @@ function start() {
   // The radiance the shader computes (cd/m^2, linear Rec.709, then scotopic cd/m^2; rows from
   // the bottom) with the lights at their mean intensity, for the validation against the path
   // tracer.
-  // {baked: false} leaves the baked light out (the point lights' direct light alone).
+  // {baked: false} leaves the baked light out (the point lights' direct light alone);
+  // {moments: false} has the metals reflect the baked light as if from everywhere alike.
   window.lightsimRadiance = (options = {}) => {
     intensities(null);
-    const baked = options.baked ?? true;
-    for (const m of current.materials)
+    const baked = options.baked ?? true, moments = options.moments ?? true;
+    const directional = current.materials.map((m) => m.uniforms.bakedMoments.value);
+    for (const m of current.materials) {
       m.uniforms.bakedLight.value = baked && Boolean(current.hypothesis.baked);
+      m.uniforms.bakedMoments.value = m.uniforms.bakedMoments.value && moments;
+    }
     renderer.setRenderTarget(target);
     renderer.render(current.scene, camera);
     const pixels = new Float32Array(data.width * data.height * 4);
     renderer.readRenderTargetPixels(target, 0, 0, data.width, data.height, pixels);
     renderer.setRenderTarget(null);
-    for (const m of current.materials)
+    current.materials.forEach((m, i) => {
       m.uniforms.bakedLight.value = Boolean(current.hypothesis.baked);
+      m.uniforms.bakedMoments.value = directional[i];
+    });
     return Array.from(pixels);
   };
 }
@@ -509,8 +516,9 @@ def write_viewer(scene_path, out_dir, camera: str | None = None, variant_set: st
         if missing else ""
     if metals:
         note += (f" The layered metals ({', '.join(html.escape(m) for m in metals)}) are "
-                 "shown as plain metals of their normal-incidence colour: their coat's "
-                 "glint is not, and their reflection of the baked light is uniform.")
+                 "shown as plain metals of their normal-incidence colour, reflecting the "
+                 "baked light from their mirror direction (a linear model of it at each "
+                 "vertex); their coat's glint is not shown.")
     with output as stage:
         _bundle(stage)
         (stage / "scenes.js").write_text("window.LIGHTSIM_VIEW = "
