@@ -184,17 +184,19 @@ void LightsimShade_half(half3 WorldPosition, half3 WorldNormal, half3 CameraPosi
 _THREE_VERTEX = """\
 in vec4 _irradiance;             // baked irradiance of the front (lux: linear Rec.709, scotopic)
 in vec4 _irradianceback;         // and of the back (lightsim view's light bake)
+#ifdef BAKED_MOMENTS
 in vec4 _momentx;                // a metal's: the front's light's first moment, x, y, z
 in vec4 _momenty;                //   (integral L w cos, world axes; the four channels)
 in vec4 _momentz;
+out vec4 vMomentX;
+out vec4 vMomentY;
+out vec4 vMomentZ;
+#endif
 out vec3 vWorldPosition;
 out vec3 vWorldNormal;
 out vec2 vUv;
 out vec4 vIrradiance;
 out vec4 vIrradianceBack;
-out vec4 vMomentX;
-out vec4 vMomentY;
-out vec4 vMomentZ;
 void main() {
     vec4 world = modelMatrix * vec4(position, 1.0);
     vWorldPosition = world.xyz;
@@ -202,9 +204,11 @@ void main() {
     vUv = uv;
     vIrradiance = _irradiance;
     vIrradianceBack = _irradianceback;
+#ifdef BAKED_MOMENTS
     vMomentX = _momentx;
     vMomentY = _momenty;
     vMomentZ = _momentz;
+#endif
     gl_Position = projectionMatrix * viewMatrix * world;
 }
 """
@@ -245,10 +249,12 @@ in vec3 vWorldNormal;
 in vec2 vUv;
 in vec4 vIrradiance;
 in vec4 vIrradianceBack;
+out vec4 fragColor;
+
+#ifdef BAKED_MOMENTS
 in vec4 vMomentX;
 in vec4 vMomentY;
 in vec4 vMomentZ;
-out vec4 fragColor;
 
 float lobeMeanCosine(float alpha) {
     // the mean cosine about the mirror direction of GGX's reflected directions (normal view,
@@ -273,6 +279,7 @@ vec4 reflectedBakedLight(vec3 n, vec3 v, float r, vec4 e) {
     vec4 mt = vMomentX * wt.x + vMomentY * wt.y + vMomentZ * wt.z;   // M . w_t = M_t . w_t
     return max(c0 + lobeMeanCosine(r * r) * (cn * wn + 4.0 / PI * mt), 0.0);
 }
+#endif
 
 float spotFalloff(int i, vec3 l) {
     // Mitsuba's spot: 1 inside the beam, linear in angle to 0 at the cutoff
@@ -351,11 +358,14 @@ void main() {
     }
     if (bakedLight && cosV > 0.0) {  // the bounced light, the sky and the sun: diffuse
         vec4 e = back ? vIrradianceBack : vIrradiance;
+#ifdef BAKED_MOMENTS
         if (metal && bakedMoments && !back) {   // F0 of the light from its mirror direction
             vec4 seen = reflectedBakedLight(n, v, r, e);
             radiance += metalF0 * seen.rgb;
             scotopic += dot(bakedRodWeights, metalF0) * seen.a;
-        } else {
+        } else
+#endif
+        {
             // a metal without moments reflects its F0 of the baked light as if it came from
             // everywhere alike
             vec3 reflecting = metal ? metalF0 : albedo * (coated ? (1.0 - coatExternal) *
@@ -466,7 +476,10 @@ export function lightsimUniforms(THREE, options) {{
 }}
 
 export function lightsimMaterial(THREE, options = {{}}) {{
+  // the moments' attributes and varyings only in the metals' program (a software renderer
+  // pays for every varying of every pixel)
   return new THREE.ShaderMaterial({{glslVersion: THREE.GLSL3, vertexShader, fragmentShader,
+                                   defines: options.bakedMoments ? {{BAKED_MOMENTS: 1}} : {{}},
                                    uniforms: lightsimUniforms(THREE, options)}});
 }}
 """
