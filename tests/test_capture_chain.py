@@ -106,6 +106,17 @@ def test_the_captured_painting_in_the_camerino_looks_like_the_true_one(chain, tm
     assert difference.mean() < 1.5
 
 
+def _run_with_and_without(tmp_path, key: str) -> None:
+    """``capture run`` of ``tmp_path/session/session.yaml`` into ``with/``, and of a copy
+    without its ``key`` line into ``without/``."""
+    session = tmp_path / "session" / "session.yaml"
+    plain = session.with_name(f"no_{key}.yaml")
+    plain.write_text("".join(line for line in session.read_text().splitlines(keepends=True)
+                             if not line.startswith(f"{key}:")))
+    assert main(["capture", "run", str(session), "--out", str(tmp_path / "with")]) == 0
+    assert main(["capture", "run", str(plain), "--out", str(tmp_path / "without")]) == 0
+
+
 def test_the_colour_stage_undoes_the_cameras_crosstalk(tmp_path):
     """Frames taken by a camera whose filters overlap (``CAMERA_CROSSTALK``) with a
     ColorChecker shot by it: the session's colour stage profiles the chart (root-polynomial,
@@ -120,12 +131,7 @@ def test_the_colour_stage_undoes_the_cameras_crosstalk(tmp_path):
 
     facts = render_capture_session(tmp_path / "session", size_px=(72, 96), alpha=0.0, seed=3,
                                    crosstalk=CAMERA_CROSSTALK)
-    session = tmp_path / "session" / "session.yaml"
-    plain = session.with_name("no_colour.yaml")
-    plain.write_text("".join(line for line in session.read_text().splitlines(keepends=True)
-                             if not line.startswith("colour:")))
-    assert main(["capture", "run", str(session), "--out", str(tmp_path / "with")]) == 0
-    assert main(["capture", "run", str(plain), "--out", str(tmp_path / "without")]) == 0
+    _run_with_and_without(tmp_path, "colour")
     chart = json.loads((tmp_path / "with" / "colour" / "colour.json").read_text())
     assert chart["chart_delta_e2000"]["mean"] < 0.5
     srgb = colour.RGB_COLOURSPACES["sRGB"]
@@ -240,13 +246,8 @@ def test_the_colour_stage_takes_the_flat_frames_through_the_same_profile(tmp_pat
     shading = (0.2, 0.3, 0.45)
     facts = render_capture_session(tmp_path / "session", size_px=(72, 96), alpha=0.0, seed=3,
                                    crosstalk=CAMERA_CROSSTALK, vignetting=shading, flat=True)
-    session = tmp_path / "session" / "session.yaml"
-    assert "flat: flat" in session.read_text()
-    plain = session.with_name("no_flat.yaml")
-    plain.write_text("".join(line for line in session.read_text().splitlines(keepends=True)
-                             if not line.startswith("flat:")))
-    assert main(["capture", "run", str(session), "--out", str(tmp_path / "with")]) == 0
-    assert main(["capture", "run", str(plain), "--out", str(tmp_path / "without")]) == 0
+    assert "flat: flat" in (tmp_path / "session" / "session.yaml").read_text()
+    _run_with_and_without(tmp_path, "flat")
     colour = json.loads((tmp_path / "with" / "colour" / "colour.json").read_text())
     assert colour["flat_frames"] == 32
     ps = json.loads((tmp_path / "with" / "ps" / "report.json").read_text())

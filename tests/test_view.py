@@ -385,24 +385,7 @@ def test_a_scene_whose_texture_is_missing_is_refused_before_writing(tmp_path):
     import subprocess
     import sys
 
-    from pxr import Sdf, UsdLux, UsdShade
-
-    from tests.usd_builders import camera, new_stage, plane, preview_material
-
-    stage = new_stage(tmp_path / "missing.usda")
-    material, shader = preview_material(stage, "/World/Looks/Paint")
-    texture = UsdShade.Shader.Define(stage, "/World/Looks/Paint/Albedo")
-    texture.CreateIdAttr("UsdUVTexture")
-    texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath("nowhere.png"))
-    texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
-    shader.GetInput("diffuseColor").ConnectToSource(texture.ConnectableAPI(), "rgb")
-    plane(stage, "/World/Floor", 1.0, material=material, st=True)
-    camera(stage, "/World/Camera", (0.0, 1.5, 0.0), (-90.0, 0.0, 0.0))
-    light = UsdLux.SphereLight.Define(stage, "/World/Candle")
-    light.CreateRadiusAttr(0.01)
-    light.GetPrim().CreateAttribute("abacus:source", Sdf.ValueTypeNames.String).Set(
-        "candle/beeswax")
-    stage.Save()
+    _candle_over_a_textured_plane(tmp_path / "missing.usda", "nowhere.png", 1.0, 1.5)
     result = subprocess.run([sys.executable, "-m", "lightsim.cli", "view",
                              str(tmp_path / "missing.usda"), "--out", str(tmp_path / "out")],
                             capture_output=True, text=True, timeout=300)
@@ -411,33 +394,43 @@ def test_a_scene_whose_texture_is_missing_is_refused_before_writing(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def _candle_over_a_textured_plane(path: Path, texture_file: str, half_size: float,
+                                  camera_height: float, candle_at=(0.0, 0.0, 0.0)) -> Path:
+    """A floor plane (``half_size`` m) whose albedo is ``texture_file``, a beeswax candle at
+    ``candle_at`` and a camera ``camera_height`` above the plane looking down."""
+    from pxr import Sdf, UsdGeom, UsdLux, UsdShade
+
+    from tests.usd_builders import camera, new_stage, plane, preview_material
+
+    stage = new_stage(path)
+    material, shader = preview_material(stage, "/World/Looks/Paint")
+    texture = UsdShade.Shader.Define(stage, "/World/Looks/Paint/Albedo")
+    texture.CreateIdAttr("UsdUVTexture")
+    texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(texture_file))
+    texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+    shader.GetInput("diffuseColor").ConnectToSource(texture.ConnectableAPI(), "rgb")
+    plane(stage, "/World/Floor", half_size, material=material, st=True)
+    camera(stage, "/World/Camera", (0.0, camera_height, 0.0), (-90.0, 0.0, 0.0))
+    light = UsdLux.SphereLight.Define(stage, "/World/Candle")
+    light.CreateRadiusAttr(0.01)
+    light.GetPrim().CreateAttribute("abacus:source", Sdf.ValueTypeNames.String).Set(
+        "candle/beeswax")
+    UsdGeom.XformCommonAPI(light).SetTranslate(tuple(candle_at))
+    stage.Save()
+    return path
+
+
 def _painting_on_the_floor(folder: Path) -> Path:
     """A 1 m square painting lying on the floor (a 2048-px albedo of smooth colour and a fine
     grain), a candle beside it, a camera 6 m above it looking down."""
-    from pxr import Sdf, UsdGeom, UsdLux, UsdShade
-
-    from tests.usd_builders import camera, new_stage, plane, preview_material, write_png
+    from tests.usd_builders import write_png
 
     y, x = np.mgrid[0:2048, 0:2048] / 2048.0
     grain = 0.1 * np.sin(2 * np.pi * 96 * x) * np.sin(2 * np.pi * 80 * y)
     write_png(folder / "albedo.png", np.stack([0.5 + 0.3 * x + grain, 0.3 + 0.4 * y + grain,
                                                 0.4 + 0.2 * np.cos(6 * x) + grain], axis=2))
-    stage = new_stage(folder / "floor.usda")
-    material, shader = preview_material(stage, "/World/Looks/Paint")
-    texture = UsdShade.Shader.Define(stage, "/World/Looks/Paint/Albedo")
-    texture.CreateIdAttr("UsdUVTexture")
-    texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath("./albedo.png"))
-    texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
-    shader.GetInput("diffuseColor").ConnectToSource(texture.ConnectableAPI(), "rgb")
-    plane(stage, "/World/Painting", 0.5, material=material, st=True)
-    camera(stage, "/World/Camera", (0.0, 6.0, 0.0), (-90.0, 0.0, 0.0))
-    light = UsdLux.SphereLight.Define(stage, "/World/Candle")
-    light.CreateRadiusAttr(0.01)
-    light.GetPrim().CreateAttribute("abacus:source", Sdf.ValueTypeNames.String).Set(
-        "candle/beeswax")
-    UsdGeom.XformCommonAPI(light).SetTranslate((0.9, 0.6, 0.0))
-    stage.Save()
-    return folder / "floor.usda"
+    return _candle_over_a_textured_plane(folder / "floor.usda", "./albedo.png", 0.5, 6.0,
+                                         (0.9, 0.6, 0.0))
 
 
 def test_a_painting_far_away_keeps_a_small_level_of_its_texture_on_the_gpu(tmp_path):

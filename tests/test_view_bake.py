@@ -87,14 +87,12 @@ def test_the_integrating_sphere_receives_the_closed_form(rho):
     assert np.median(spectrum[60:360]) == pytest.approx(exact, rel=0.02)
 
 
-@pytest.mark.parametrize("flames_left_to_the_viewer", [True, False])
-def test_a_flame_is_left_to_the_viewer(flames_left_to_the_viewer):
+def _sphere_with_a_flame(rho, radiance, r):
+    """A Lambertian sphere (R 1 m, ``rho``) with a flame at its centre (a sphere of radius
+    ``r`` and ``radiance``): (scene, the flames the viewer draws itself)."""
     from lightsim.mitsuba.interior import scene_flames
-    from lightsim.view.bake import irradiance_at
 
-    mi = _mi()
-    rho, radiance, r = 0.5, 100.0, 0.2
-    scene = mi.load_dict({
+    scene = _mi().load_dict({
         "type": "scene",
         "shell": {"type": "sphere", "radius": 1.0, "flip_normals": True,
                   "bsdf": {"type": "diffuse", "reflectance": {"type": "spectrum", "value": rho}}},
@@ -102,7 +100,15 @@ def test_a_flame_is_left_to_the_viewer(flames_left_to_the_viewer):
                   "bsdf": {"type": "diffuse", "reflectance": 0.0},
                   "emitter": {"type": "area", "radiance": {"type": "spectrum",
                                                            "value": radiance}}}})
-    flames = [(np.asarray(f.centre), f.radius) for f in scene_flames(scene)]
+    return scene, [(np.asarray(f.centre), f.radius) for f in scene_flames(scene)]
+
+
+@pytest.mark.parametrize("flames_left_to_the_viewer", [True, False])
+def test_a_flame_is_left_to_the_viewer(flames_left_to_the_viewer):
+    from lightsim.view.bake import irradiance_at
+
+    rho, radiance, r = 0.5, 100.0, 0.2
+    scene, flames = _sphere_with_a_flame(rho, radiance, r)
     assert len(flames) == 1
     points, normals = _wall_points()
     traced, _, _ = irradiance_at(scene, _integrator(), points, normals, spp=256,
@@ -124,20 +130,10 @@ def test_the_first_moment_of_a_flame_seen_from_the_wall_is_the_closed_form(
     normal, ``M_n = 2 pi / 3 (W cos^3 a + L_f (1 - cos^3 a))`` (the flame's ``L_f`` 0 when it
     is left to the viewer), and across it is zero."""
     from lightsim.exr import XYZ_TO_REC709
-    from lightsim.mitsuba.interior import scene_flames
     from lightsim.view.bake import irradiance_at, linear_radiance
 
-    mi = _mi()
     rho, radiance, r = 0.5, 100.0, 0.2
-    scene = mi.load_dict({
-        "type": "scene",
-        "shell": {"type": "sphere", "radius": 1.0, "flip_normals": True,
-                  "bsdf": {"type": "diffuse", "reflectance": {"type": "spectrum", "value": rho}}},
-        "flame": {"type": "sphere", "center": [0, 0, 0], "radius": r,
-                  "bsdf": {"type": "diffuse", "reflectance": 0.0},
-                  "emitter": {"type": "area", "radiance": {"type": "spectrum",
-                                                           "value": radiance}}}})
-    flames = [(np.asarray(f.centre), f.radius) for f in scene_flames(scene)]
+    scene, flames = _sphere_with_a_flame(rho, radiance, r)
     points, normals = _wall_points()
     traced, _, _, moment = irradiance_at(
         scene, _integrator(), points, normals, spp=256, moments=True,
