@@ -39,19 +39,19 @@ TIFF_TILE = 256
 """Tile side of the pyramidal TIFF, pixels."""
 
 
-def _linear(pixels: np.ndarray, srgb: bool) -> np.ndarray:
-    """Integer ``pixels`` as float32 in [0, 1], decoded to linear light when ``srgb``."""
+def _linear(pixels: np.ndarray) -> np.ndarray:
+    """Integer sRGB-encoded ``pixels`` as linear float32 in [0, 1]."""
     from lightsim.display import srgb_decode
 
-    values = pixels.astype(np.float32) / np.iinfo(pixels.dtype).max
-    return srgb_decode(values).astype(np.float32) if srgb else values
+    return srgb_decode(pixels.astype(np.float32) / np.iinfo(pixels.dtype).max).astype(
+        np.float32)
 
 
-def _encoded(values: np.ndarray, dtype, srgb: bool) -> np.ndarray:
+def _encoded(values: np.ndarray, dtype) -> np.ndarray:
+    """Linear ``values`` in [0, 1] as sRGB-encoded integers of ``dtype``."""
     from lightsim.display import srgb_encode
 
-    values = np.clip(srgb_encode(values) if srgb else values, 0.0, 1.0)
-    return np.round(values * np.iinfo(dtype).max).astype(dtype)
+    return np.round(np.clip(srgb_encode(values), 0.0, 1.0) * np.iinfo(dtype).max).astype(dtype)
 
 
 def mip_levels(pixels: np.ndarray, min_size: int = MIP_MIN_SIZE, srgb: bool = False):
@@ -62,11 +62,11 @@ def mip_levels(pixels: np.ndarray, min_size: int = MIP_MIN_SIZE, srgb: bool = Fa
     its brightness)."""
     import cv2
 
-    level, image = 1, (_linear(pixels, srgb) if srgb else pixels)
+    level, image = 1, (_linear(pixels) if srgb else pixels)
     while max(image.shape[:2]) > min_size:
         h, w = image.shape[:2]
         image = cv2.resize(image, (max(1, w // 2), max(1, h // 2)), interpolation=cv2.INTER_AREA)
-        yield level, (_encoded(image, pixels.dtype, srgb) if srgb else image)
+        yield level, (_encoded(image, pixels.dtype) if srgb else image)
         level += 1
 
 

@@ -143,14 +143,14 @@ def denoise_view(xyz: np.ndarray, scotopic: np.ndarray, albedo: np.ndarray | Non
     if albedo is not None:
         albedo = np.clip(np.asarray(albedo) @ (to_ap0 @ np.linalg.inv(XYZ_TO_REC709)).T,
                          0.0, 1.0)
-    rgb = np.clip(xyz @ to_ap0.T, 0.0, None) * dim[..., None]
-    rgb = np.clip(_oidn(rgb, albedo, normal), 0.0, None) @ np.linalg.inv(to_ap0).T
-    rgb = _restore_chromaticity(xyz, rgb, (~keep).astype(np.float64))
+    ap0 = np.clip(xyz @ to_ap0.T, 0.0, None) * dim[..., None]
+    shown = np.clip(_oidn(ap0, albedo, normal), 0.0, None) @ np.linalg.inv(to_ap0).T
+    shown = _restore_chromaticity(xyz, shown, (~keep).astype(np.float64))
     grey = np.repeat((scotopic * dim)[..., None], 3, axis=2)
     rods = np.clip(_oidn(grey, albedo, normal), 0.0, None).mean(axis=2)
-    rgb[keep], rods[keep] = xyz[keep], scotopic[keep]
+    shown[keep], rods[keep] = xyz[keep], scotopic[keep]
     if normal is not None:
-        rgb = _smooth_background_chroma(rgb, ~np.any(np.asarray(normal) != 0, axis=2) & ~keep)
+        shown = _smooth_background_chroma(shown, ~np.any(np.asarray(normal) != 0, axis=2) & ~keep)
     if segments is not None:
         from scipy.ndimage import binary_erosion
 
@@ -158,8 +158,8 @@ def denoise_view(xyz: np.ndarray, scotopic: np.ndarray, albedo: np.ndarray | Non
             region = segments == number
             # Measured inside the edge pixels, which mix the region with what surrounds it.
             inside = binary_erosion(region) if binary_erosion(region).any() else region
-            rgb[region] *= xyz[..., 1][inside].sum() / max(rgb[..., 1][inside].sum(), 1e-30)
+            shown[region] *= xyz[..., 1][inside].sum() / max(shown[..., 1][inside].sum(), 1e-30)
             rods[region] *= scotopic[inside].sum() / max(rods[inside].sum(), 1e-30)
     guides = [] if albedo is None else ["albedo"] + (["normal"] if normal is not None else [])
-    return rgb, rods, {"method": DENOISER, "guides": guides,
+    return shown, rods, {"method": DENOISER, "guides": guides,
                        "pixels_kept": int(keep.sum())}
