@@ -52,8 +52,8 @@ demo: bootstrap
 	$(BIN)/lightsim compare $(DEMO_OUT)/camerino__lighting-day.exr \
 		$(DEMO_OUT)/camerino__lighting-night_candles.exr --labels day night_candles \
 		--out $(DEMO_OUT) --force
-	# The capture chain: a synthetic panel's photographs to the painting on the wall.
-	$(BIN)/lightsim capture synthesize --out $(DEMO_OUT)/capture/session --force
+	# The capture chain: a varnished synthetic panel's photographs to the painting on the wall.
+	$(BIN)/lightsim capture synthesize --out $(DEMO_OUT)/capture/session --alpha 0.25 --force
 	$(BIN)/lightsim capture run $(DEMO_OUT)/capture/session/session.yaml \
 		--out $(DEMO_OUT)/capture/scene/assets/panel
 	$(BIN)/lightsim scene build --out $(DEMO_OUT)/capture/scene/camerino_panel.usda \
@@ -65,7 +65,7 @@ demo: bootstrap
 		--out $(DEMO_OUT)/visitor_panel_night_candles.png --force
 	# The real-time viewer of the same room by day and by candlelight (a light bake of 32 rays a
 	# vertex for time; lightsim view's default is 128), with plaster walls: it shows the corami as
-	# plain metals, its median luminance 1.36x the path tracer's (README, Metals in the viewer).
+	# metals lit by the bake's first moments, its median luminance 1.29x the path tracer's (README).
 	$(BIN)/lightsim view scenes/camerino.usda --out $(DEMO_OUT)/viewer --camera $(DEMO_CAMERA) \
 		--hypothesis day --hypothesis night_candles --variant walls=plaster --bake-spp 32 --force
 	@echo "demo outputs in $(DEMO_OUT)/:" && ls -1 $(DEMO_OUT)

@@ -29,6 +29,10 @@ not, ``relative`` for a perspective integration without a metric prior (median d
 consumer that needs millimetres converts ``px`` with the pitch it knows, and refuses
 ``relative`` or undeclared depth: it never reads pixels as millimetres.
 
+Photometric stereo's albedo also says what varnish its light came through: ``"varnish":
+{"ior", "alpha", "transmission"}``, the coat's transmission at the capture's lights
+(:mod:`capture_pipeline.ps.varnish`), which the asset divides out for lightsim's renderer.
+
 Files written by other tools (no ``lightsim:map`` metadata, e.g. the DiLiGenT PNGs) are read
 with the map's default units and an ``"assumed": true`` entry, except depth, whose units must
 be declared.

@@ -2,7 +2,8 @@
 
 A session file (YAML or JSON; paths relative to it) names the painting and its capture::
 
-    painting: {title: "Alfonso I d'Este", size_mm: [984, 1270], support: canvas}
+    painting: {title: "Alfonso I d'Este", size_mm: [984, 1270], support: canvas,
+               varnish: true}         # false: a matte surface (the asset has no coat)
     rig: rig.json                 # a rig manifest (capture_pipeline.ps.manifest), or
     # dataset: diligent/          # a DiLiGenT-layout folder (distant lights), or
     # tiles:                      # a painting shot in tiles, each a rig or a dataset
@@ -114,6 +115,9 @@ def read_session(path) -> dict:
 
     if painting.get("support") not in IOR_BY_SUPPORT:
         _fail(path, f"painting.support must be one of {sorted(IOR_BY_SUPPORT)}")
+    if not isinstance(painting.get("varnish", True), bool):
+        _fail(path, f"painting.varnish must be true (a varnished painting, the default) or "
+                    f"false (a matte surface), got {painting['varnish']!r}")
     if "tiles" in session:
         resolved_tiles = _read_tiles(path, session)
     elif ("rig" in session) == ("dataset" in session):
@@ -449,7 +453,8 @@ def _stage_asset(session, folder: Path, progress: bool) -> dict:
     return write_painting_asset(
         [folder.parent / _maps_stage(session), folder.parent / "integration"], folder,
         painting["support"],
-        painting["size_mm"], painting.get("ior"), int(options.get("step", 1)), True,
+        painting["size_mm"], painting.get("ior") if painting.get("varnish", True) else 1.0,
+        int(options.get("step", 1)), True,
         options.get("decimate"), options.get("panel_mm"), bool(options.get("tiff", False)),
         title=painting.get("title"))
 

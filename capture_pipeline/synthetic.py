@@ -398,7 +398,8 @@ def _write_session(out: Path, albedo, relief, pitch_mm, alpha, ior, noise, spp, 
     write_text_atomic(out / "session.yaml", (
         "# A synthetic painted panel rendered by capture_pipeline.synthetic\n"
         f"painting: {{title: Synthetic panel (seed {seed}), size_mm: [{size_mm[0]:g}, "
-        f"{size_mm[1]:g}], support: {support}, ior: {ior}}}\n"
+        f"{size_mm[1]:g}], support: {support}, ior: {ior}, "
+        f"varnish: {'true' if alpha > 0 else 'false'}}}\n"
         "rig: rig.json\n" + colour_stage + ("flat: flat\n" if flat else "") +
         "photometric_stereo: {method: near}\n"
         "integration: {method: lsq}\n"))
@@ -438,7 +439,8 @@ def render_tiled_session(out, grid=(1, 2), tile_px=(96, 128), overlap: float = 0
     write_text_atomic(out / "session.yaml", (
         "# A synthetic painted panel in tiles, rendered by capture_pipeline.synthetic\n"
         f"painting: {{title: Synthetic tiled panel (seed {seed}), size_mm: [{size_mm[0]:g}, "
-        f"{size_mm[1]:g}], support: {support}, ior: {ior}}}\n"
+        f"{size_mm[1]:g}], support: {support}, ior: {ior}, "
+        f"varnish: {'true' if alpha > 0 else 'false'}}}\n"
         "tiles:\n" + "\n".join(lines) + "\n"
         "photometric_stereo: {method: near}\n"
         "mosaic: {model: similarity, blend: feather}\n"
@@ -509,7 +511,7 @@ def render_sphere_session(out, size_px=(72, 96), pitch_mm: float = 0.5, lights: 
     write_text_atomic(out / "session.yaml", (
         "# A matte synthetic panel under a dome of distant lights, calibrated by a chrome sphere\n"
         f"painting: {{title: Synthetic panel (seed {seed}), size_mm: [{size_mm[0]:g}, "
-        f"{size_mm[1]:g}], support: {support}}}\n"
+        f"{size_mm[1]:g}], support: {support}, varnish: false}}\n"
         "dataset: frames\n"
         f"lights: {{chrome_sphere: [{names}], circle: [{centre:g}, {centre:g}, {radius:g}], "
         # a directional light's pixel is (rho / pi) E cos: the intensity that makes albedo rho

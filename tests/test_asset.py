@@ -618,3 +618,37 @@ def test_asset_refuses_nan_albedo(tmp_path, capsys):
     assert main(["capture", "asset", str(tmp_path / "maps"), "--support", "canvas", "--out",
                  str(tmp_path / "asset"), "--size-mm", str(width), str(height)]) == 2
     assert "1 pixels of the albedo map are NaN" in capsys.readouterr().err
+
+
+def test_a_varnished_capture_carries_its_coat_for_lightsim_and_its_albedo_for_the_rest(
+        tmp_path, capsys):
+    """An albedo measured through a varnish (its ``varnish`` metadata, from capture ps) makes a
+    Material with ``lightsim:bsdf`` varnished_paint of that transmission, the maps' mean
+    roughness and the albedo's index, while the UsdPreviewSurface keeps the albedo; another
+    index is refused with the file named and what to do; ior 1 (a matte painting) has no coat."""
+    from pxr import Usd
+
+    from capture_pipeline.maps import write_map
+
+    width, height = _maps(tmp_path / "maps")
+    (tmp_path / "maps" / "albedo.png").unlink()
+    write_map(tmp_path / "maps", "albedo", np.full((48, 60, 3), 0.3),
+              varnish={"ior": 1.55, "alpha": 0.35, "transmission": 0.7})
+    args = ["capture", "asset", str(tmp_path / "maps"), "--support", "canvas", "--size-mm",
+            str(width), str(height), "--out"]
+    assert main(args + [str(tmp_path / "asset")]) == 0
+    stage = Usd.Stage.Open(str(tmp_path / "asset" / "painting.usda"))
+    material = stage.GetPrimAtPath("/Painting/Looks/Paint")
+    assert material.GetAttribute("lightsim:bsdf").Get() == "varnished_paint"
+    assert material.GetAttribute("lightsim:coatIor").Get() == pytest.approx(1.55)
+    assert material.GetAttribute("lightsim:coatTransmission").Get() == pytest.approx(0.7)
+    assert material.GetAttribute("lightsim:roughness").Get() == pytest.approx(np.sqrt(0.35))
+    report = json.loads((tmp_path / "asset" / "report.json").read_text())
+    assert report["ior"] == 1.55 and report["varnish"]["transmission"] == 0.7
+    assert main(args + [str(tmp_path / "other"), "--ior", "1.45"]) == 2
+    err = capsys.readouterr().err
+    assert "albedo.exr" in err and "--ior 1.55" in err
+    assert not (tmp_path / "other").exists()
+    assert main(args + [str(tmp_path / "matte"), "--ior", "1"]) == 0
+    matte = Usd.Stage.Open(str(tmp_path / "matte" / "painting.usda"))
+    assert not matte.GetPrimAtPath("/Painting/Looks/Paint").HasAttribute("lightsim:bsdf")

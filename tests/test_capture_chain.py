@@ -59,31 +59,111 @@ def _lab(xyz, white_y):
     return colour.XYZ_to_Lab(xyz / white_y, white)
 
 
+@pytest.fixture(scope="module")
+def varnished_chain(tmp_path_factory):
+    """The panel under a GGX 0.25 varnish of index 1.55, as the issue's chain test asks."""
+    from capture_pipeline.synthetic import render_capture_session
+
+    folder = tmp_path_factory.mktemp("varnished")
+    facts = render_capture_session(folder / "session", size_px=(72, 96), alpha=0.25, seed=3)
+    assert main(["capture", "run", facts["session"], "--out", str(folder / "run")]) == 0
+    return folder, facts
+
+
+def test_a_varnished_panels_albedo_is_the_light_its_coat_lets_through(varnished_chain):
+    """Photometric stereo's albedo of the varnished panel is its base reflectance times the
+    coat's transmission at the rig (:mod:`capture_pipeline.ps.varnish`), computed here from the
+    true normals and roughness: within 5 % (measured 2.5 to 4 % high; 0.69 of the base). The
+    stage's own transmission, from its fitted lobe (alpha 0.279 for 0.25), is within 6 % of the
+    true one (measured 0.662 for 0.691), and the asset divides it out for lightsim alone.
+    Normals 0.8 deg mean from the truth (measured 0.68: the highlights cost the black strokes
+    most), relief within 8 % RMS of its range (measured 0.032 of 0.461 mm, 7.0 %)."""
+    from capture_pipeline.maps import read_map
+    from capture_pipeline.ps.manifest import manifest_layout
+    from capture_pipeline.ps.tiled import lights_at
+    from capture_pipeline.ps.varnish import rig_transmission
+
+    folder, facts = varnished_chain
+    run, truth = folder / "run", folder / "session" / "truth"
+    normals = read_map(truth, "normal")[0]
+    h, w = normals.shape[:2]
+    layout = manifest_layout(folder / "session" / "rig.json")
+    view, unit, factor = lights_at({**layout, "layout": layout, "size": (w, h)},
+                                   slice(None), slice(None))
+    coat = rig_transmission(normals, view, unit, factor, facts["alpha"], facts["ior"])
+    inner = (slice(2, -2), slice(2, -2))
+    angles = _angles(read_map(run / "ps", "normal")[0], normals)[inner]
+    assert angles.mean() < 0.8
+    depth, true_depth = read_map(run / "integration", "depth")[0][inner], \
+        read_map(truth, "depth")[0][inner]
+    error = (depth - depth.mean()) - (true_depth - true_depth.mean())
+    assert np.sqrt(np.mean(error**2)) < 0.08 * np.ptp(true_depth)
+    seen = read_map(truth, "albedo")[0] * coat[..., None]
+    albedo, meta = read_map(run / "ps", "albedo")
+    ratio = np.median((albedo[inner] / seen[inner]).reshape(-1, 3), axis=0)
+    np.testing.assert_allclose(ratio, 1.0, atol=0.05)
+    assert abs(meta["varnish"]["transmission"] / coat[inner].mean() - 1) < 0.06
+    report = json.loads((run / "asset" / "report.json").read_text())
+    assert report["varnish"]["transmission"] == meta["varnish"]["transmission"]
+    print(f"varnished: albedo over base x transmission {ratio}, transmission "
+          f"{meta['varnish']['transmission']} (true {coat[inner].mean():.4f})")
+
+
+def _as_photographed(asset, alpha: float) -> None:
+    """The true asset with the synthetic panel's own BSDF: a varnish of one roughness over the
+    base (roughplastic), its roughness texture replaced by the scalar sqrt(alpha)."""
+    from pxr import Usd, UsdShade
+
+    stage = Usd.Stage.Open(str(asset))
+    surface = UsdShade.Shader(stage.GetPrimAtPath("/Painting/Looks/Paint/PreviewSurface"))
+    surface.GetInput("roughness").DisconnectSource()
+    surface.GetInput("roughness").Set(float(np.sqrt(alpha)))
+    stage.Save()
+
+
+def _without_the_coat(asset) -> None:
+    """The captured asset as another client sees it: its UsdPreviewSurface alone."""
+    from pxr import Usd
+
+    stage = Usd.Stage.Open(str(asset))
+    material = stage.GetPrimAtPath("/Painting/Looks/Paint")
+    for name in ("bsdf", "roughness", "coatIor", "coatTransmission"):
+        material.RemoveProperty(f"lightsim:{name}")
+    stage.Save()
+
+
 @pytest.mark.parametrize("lighting", ["day", "night_candles"])
-def test_the_captured_painting_in_the_camerino_looks_like_the_true_one(chain, tmp_path,
+def test_the_captured_painting_in_the_camerino_looks_like_the_true_one(varnished_chain, tmp_path,
                                                                       lighting):
-    """The captured asset and the asset made from the true maps, hung in Alfonso's frame and
-    rendered from the painting camera (64 spp, the same seed): CIEDE2000 between the two
-    renders' 6 x 6 pixel block means over the painting, mean below 1.5 (measured 0.87 by day,
-    0.40 by candlelight; two renders of the true asset with different seeds differ by 1.96 and
-    0.74: Monte Carlo noise, not the capture, sets that floor). The walls are plaster, whose
-    floor is the lowest: with the corami's glossy varnish it is 2.3 by day and 0.85 by
-    candlelight (2.23 when the varnish was a mirror, its images of the flames found only by
-    BSDF sampling)."""
+    """The varnished panel's captured asset and the panel itself (its true maps under its own
+    varnish), hung in Alfonso's frame and rendered from the painting camera (64 spp, the same
+    seed): CIEDE2000 between the two renders' 6 x 6 pixel block means over the painting, mean
+    below 1.5 (measured 0.84 by day, 0.73 by candlelight). Rendered from its UsdPreviewSurface
+    alone (principled: Lambertian albedo, no coat) the captured painting is 12 % too bright by
+    candlelight, CIEDE2000 2.7: the coat's transmission falls off towards grazing light.
+    Two renders of one asset with different seeds differ by about 2 by day and 0.7 by
+    candlelight (measured on the matte panel): Monte Carlo noise. The walls are plaster,
+    whose floor is the lowest (with the corami's glossy varnish it is 2.3 by day and 0.85 by
+    candlelight)."""
     from capture_pipeline.asset.painting import write_painting_asset
     from capture_pipeline.colour.ciede2000 import delta_E_CIE2000
     from lightsim.render import RenderSettings, render_channels
 
-    folder, facts = chain
+    folder, facts = varnished_chain
     scene_dir = tmp_path / "scene"
     (scene_dir / "assets").mkdir(parents=True)
     write_painting_asset(folder / "session" / "truth", scene_dir / "assets" / "truth", "wood",
                          facts["size_mm"])
+    _as_photographed(scene_dir / "assets" / "truth" / "painting.usda", facts["alpha"])
     import shutil
 
-    shutil.copytree(folder / "run" / "asset", scene_dir / "assets" / "captured")
+    names = ["truth", "captured"] + (["uncoated"] if lighting == "night_candles" else [])
+    for name in names[1:]:
+        shutil.copytree(folder / "run" / "asset", scene_dir / "assets" / name)
+    if "uncoated" in names:
+        _without_the_coat(scene_dir / "assets" / "uncoated" / "painting.usda")
     images = {}
-    for name in ("truth", "captured"):
+    for name in names:
         scene = scene_dir / f"{name}.usda"
         assert main(["scene", "build", "--out", str(scene), "--asset",
                      f"Alfonso=./assets/{name}/painting.usda"]) == 0
@@ -99,11 +179,14 @@ def test_the_captured_painting_in_the_camerino_looks_like_the_true_one(chain, tm
         return image[crop].reshape(4, 6, 8, 6, 3).mean(axis=(1, 3))
 
     white = np.percentile(images["truth"][..., 1][crop], 99)
-    difference = delta_E_CIE2000(_lab(blocks(images["truth"]), white),
-                                 _lab(blocks(images["captured"]), white))
-    print(f"{lighting}: CIEDE2000 of block means, mean {difference.mean():.2f}, max "
-          f"{difference.max():.2f}")
-    assert difference.mean() < 1.5
+    differences = {name: delta_E_CIE2000(_lab(blocks(images["truth"]), white),
+                                         _lab(blocks(images[name]), white))
+                   for name in names[1:]}
+    print(f"{lighting}: CIEDE2000 of block means, " + ", ".join(
+        f"{name} mean {d.mean():.2f} max {d.max():.2f}" for name, d in differences.items()))
+    assert differences["captured"].mean() < 1.5
+    if "uncoated" in differences:
+        assert differences["uncoated"].mean() > 2.0
 
 
 def _run_with_and_without(tmp_path, key: str) -> None:

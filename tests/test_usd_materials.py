@@ -139,3 +139,79 @@ def test_texture_orientation_and_srgb_decoding_in_a_render(tmp_path, varname):
     assert top[0] > 5 * top[2] and bottom[2] > 5 * bottom[0]
     # A uniform sky of 1 cd/m^2 over albedo a gives luminance a * Y(colour).
     assert top[0] == pytest.approx(0.503, rel=0.05)
+
+
+def _varnished_paint(stage, path, albedo, roughness, ior, transmission):
+    from pxr import Sdf
+
+    material, shader = ub.preview_material(stage, path, diffuse=albedo, ior=ior,
+                                           roughness=roughness)
+    prim = material.GetPrim()
+    prim.CreateAttribute("lightsim:bsdf", Sdf.ValueTypeNames.Token).Set("varnished_paint")
+    for name, value in (("roughness", roughness), ("coatIor", ior),
+                        ("coatTransmission", transmission)):
+        prim.CreateAttribute(f"lightsim:{name}", Sdf.ValueTypeNames.Float).Set(value)
+    return material
+
+
+def test_a_captured_varnished_paint_gives_back_its_albedo_where_it_was_measured(tmp_path):
+    """A ``varnished_paint`` of measured albedo 0.4 whose coat lets through T of its base under
+    a light 60 deg from the normal, seen along the normal (T from the coat's factors,
+    capture_pipeline.ps.varnish): rendered there, it is the Lambertian surface of albedo 0.4
+    within 0.5 % (measured 0.01 %; a glossy coat, GGX 0.01, keeps the highlight away from the
+    camera); with T
+    left out it is T (0.93) times darker."""
+    from pxr import UsdGeom, UsdLux
+
+    from capture_pipeline.ps.varnish import coat_factor
+
+    alpha, ior = 0.01, 1.55
+    transmission = float(coat_factor(0.5, alpha, ior) * coat_factor(1.0, alpha, ior))
+    means = {}
+    for name, kind in (("lambert", None), ("paint", transmission), ("uncorrected", 1.0)):
+        path = tmp_path / f"{name}.usda"
+        stage = ub.new_stage(path)
+        material = ub.preview_material(stage, "/World/M", diffuse=(0.4,) * 3)[0] if kind is None \
+            else _varnished_paint(stage, "/World/M", (0.4,) * 3, np.sqrt(alpha), ior, kind)
+        ub.plane(stage, "/World/Plane", 1.0, material=material)
+        sun = UsdLux.DistantLight.Define(stage, "/World/Sun")
+        sun.CreateIntensityAttr(1000.0)
+        UsdGeom.Xformable(sun).AddRotateXOp().Set(-30.0)   # 60 deg from the plane's normal
+        ub.look_down_camera(stage, 1.0, aperture_units=20.0)
+        stage.Save()
+        xyz, _ = render_xyz(path, settings=RenderSettings(spp=64, resolution=(16, 16),
+                                                          max_depth=2, rfilter="box"))
+        means[name] = float(xyz[4:12, 4:12, 1].mean())
+    assert 0.9 < transmission < 0.95
+    assert means["paint"] / means["lambert"] == pytest.approx(1.0, abs=0.005)
+    assert means["uncorrected"] / means["lambert"] == pytest.approx(transmission, abs=0.015)
+
+
+def test_the_viewer_puts_a_coat_where_the_renderer_does(tmp_path):
+    """The viewer's material (lightsim.view.export) follows the BSDF lightsim renders: a
+    varnished_paint is its albedo over the coat's transmission under the coat term; a
+    dielectric of textured roughness, rendered ``principled`` (a Lambertian diffuse), has no
+    coat term; one of scalar roughness (``roughplastic``) has it."""
+    from lightsim.view.export import _material
+
+    path = tmp_path / "coats.usda"
+    stage = ub.new_stage(path)
+    paint = _varnished_paint(stage, "/World/Paint", (0.35,) * 3, 0.5, 1.55, 0.7)
+    ub.plane(stage, "/World/Painted", 1.0, material=paint)
+    textured, shader = ub.preview_material(stage, "/World/Textured", ior=1.55)
+    ub.write_png(tmp_path / "rough.png", np.full((4, 4, 3), 0.5))
+    _texture(stage, "/World/Textured", shader, "roughness", "./rough.png", output="r",
+             colorspace="raw")
+    ub.plane(stage, "/World/Principled", 1.0, height=1.0, material=textured, st=True)
+    scalar = ub.preview_material(stage, "/World/Scalar", ior=1.55, roughness=0.3)[0]
+    ub.plane(stage, "/World/Plastic", 1.0, height=2.0, material=scalar)
+    stage.Save()
+    mi, _ = mitsuba()
+    info = open_stage(path)
+    translator = MaterialTranslator(mi, info, lambda p, m: None)
+    entries = {name: _material(translator, info.stage, f"/World/{name}", {})
+               for name in ("Painted", "Principled", "Plastic")}
+    assert entries["Painted"]["coat"] and entries["Painted"]["roughness"] == pytest.approx(0.5)
+    assert entries["Painted"]["albedo"] == pytest.approx([0.5] * 3)
+    assert "coat" not in entries["Principled"]
+    assert entries["Plastic"]["coat"]

@@ -235,8 +235,8 @@ def test_normal_mapping_agrees_and_ignoring_it_is_flagged(tmp_path):
     original = gb._surface
 
     def without_normal_map(*args):
-        albedo, roughness, ior, _, metal = original(*args)
-        return albedo, roughness, ior, None, metal
+        albedo, roughness, ior, _, metal, coat = original(*args)
+        return albedo, roughness, ior, None, metal, coat
 
     gb._surface = without_normal_map
     try:

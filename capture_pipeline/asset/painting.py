@@ -8,8 +8,14 @@ size gives; relative depth is refused) and ``mask``. Output in ``out``:
 * ``painting.usda``: ``/Painting`` (kind component, ``lightsim:support``, ``lightsim:size_mm``),
   metersPerUnit 0.001 (millimetres), a grid mesh with vertex ``normals`` and ``primvars:st``, a
   UsdPreviewSurface bound to the albedo (sRGB), normal (raw, scale 2 / bias -1) and roughness
-  (raw) textures, ``ior`` 1.55 on wood and 1.45 on canvas unless given, extent, and a
-  thumbnail recorded in ``assetInfo``;
+  (raw) textures, ``ior`` as given, else the one the albedo was measured with, else 1.55 on
+  wood and 1.45 on canvas, extent, and a thumbnail recorded in ``assetInfo``. When the albedo
+  carries the coat's transmission at the capture's lights (its ``varnish`` metadata,
+  :mod:`capture_pipeline.ps.varnish`) and the ior is above 1, the Material also says
+  ``lightsim:bsdf = "varnished_paint"`` (``lightsim:coatTransmission``, ``lightsim:coatIor``,
+  ``lightsim:roughness``: the maps' mean), which lightsim renders as a coat over the albedo
+  divided by that transmission (:mod:`lightsim.usd.layered`); the UsdPreviewSurface keeps the
+  albedo as measured, the light a surface sends back, as other clients take a base colour;
 * ``painting.glb``: glTF 2.0 (:mod:`.gltf`) with the same mesh, ``NORMAL`` and ``TANGENT``,
   base colour, normal and metallic-roughness textures and ``KHR_materials_ior``;
 * ``textures/``: the maps as PNG and their mip pyramids (``*_mip1.png``... halving down to
@@ -79,7 +85,9 @@ def read_maps(folders) -> dict:
     try:
         albedo, meta = read_map(holder("albedo"), "albedo")
         shape = albedo.shape[:2]
-        maps = {"albedo": albedo, "pitch_mm": meta.get("pixel_pitch_mm"), "assumed": []}
+        maps = {"albedo": albedo, "pitch_mm": meta.get("pixel_pitch_mm"), "assumed": [],
+                "varnish": meta.get("varnish"), "albedo_file": find_map(holder("albedo"),
+                                                                          "albedo")}
         for name in ("normal", "roughness", "depth", "mask"):
             folder = holder(name)
             if name in ("depth", "mask") and find_map(folder, name) is None:
@@ -101,6 +109,24 @@ def read_maps(folders) -> dict:
     maps["normal"] = normals / np.where(length > 0, length, 1.0)
     maps["non_finite_normals"] = int(bad.sum())
     return maps
+
+
+def _asset_ior(maps: dict, support: str, ior: float | None) -> float:
+    """The varnish's index: as given, else the one the albedo was measured with (its
+    ``varnish`` metadata), else the support's. Refused: an index other than the albedo's, for
+    which its coat transmission does not hold (1, no varnish, is always allowed)."""
+    measured = maps.get("varnish")
+    if ior is None:
+        return float(measured["ior"]) if measured else IOR_BY_SUPPORT[support]
+    ior = float(ior)
+    if measured and ior != 1.0 and abs(ior - float(measured["ior"])) > 1e-3:
+        raise AssetInputError(
+            f"{maps['albedo_file']}: its albedo was measured through a varnish of index "
+            f"{measured['ior']:g} (capture ps --ior), whose coat transmission "
+            f"{measured['transmission']:g} lightsim divides out; --ior {ior:g} would put back "
+            f"another coat. Give --ior {measured['ior']:g}, or run capture ps with --ior "
+            f"{ior:g}")
+    return ior
 
 
 def _depth_mm(maps: dict, pitch: float) -> tuple[np.ndarray, str]:
@@ -156,7 +182,7 @@ def _usd_mesh(stage, path: str, mesh, with_st: bool, normals=None):
 
 
 def _usd(out: Path, mesh, normals, size_mm, support: str, ior: float, thumbnail: str,
-         panel=None, title: str | None = None):
+         panel=None, title: str | None = None, varnish: dict | None = None):
     from pxr import Kind, Sdf, Usd, UsdGeom, UsdShade
 
     from lightsim.atomic import atomic_path
@@ -183,6 +209,12 @@ def _usd(out: Path, mesh, normals, size_mm, support: str, ior: float, thumbnail:
     surface.CreateInput("ior", Sdf.ValueTypeNames.Float).Set(float(ior))
     surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
     material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+    if varnish is not None:            # lightsim's coat over the paint (lightsim.usd.layered)
+        prim = material.GetPrim()
+        prim.CreateAttribute("lightsim:bsdf", Sdf.ValueTypeNames.Token).Set("varnished_paint")
+        for name, value in (("coatIor", ior), ("roughness", varnish["roughness"]),
+                            ("coatTransmission", varnish["transmission"])):
+            prim.CreateAttribute(f"lightsim:{name}", Sdf.ValueTypeNames.Float).Set(float(value))
     reader = UsdShade.Shader.Define(stage, "/Painting/Looks/Paint/StReader")
     reader.CreateIdAttr("UsdPrimvarReader_float2")
     reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
@@ -278,7 +310,7 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
             f"{maps_dir}: the maps declare {declared:g} mm per pixel, a painting of "
             f"{declared * (w - 1):.1f} x {declared * (h - 1):.1f} mm; --size-mm says "
             f"{width_mm:g} x {height_mm:g} mm ({100 * (pitch / declared - 1):+.1f} %)")
-    ior = IOR_BY_SUPPORT[support] if ior is None else float(ior)
+    ior = _asset_ior(maps, support, ior)
     depth, depth_source = _depth_mm(maps, pitch)
     relief = _relief(depth, maps.get("mask"))
     if relief["relief_outliers"]:
@@ -297,6 +329,11 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
         LOGGER.warning("%s: %.0f %% of the albedo is above 1 (a reflectance cannot be): the "
                        "rig's LED intensities are not calibrated to a white target; the texture "
                        "is clipped", maps_dir, 100 * above_1)
+    varnish = None
+    if ior > 1.0 and maps["varnish"]:
+        # roughplastic takes one roughness: the paint's mean (perceptual, sqrt(alpha))
+        varnish = {"bsdf": "varnished_paint", "transmission": float(maps["varnish"]["transmission"]),
+                   "roughness": float(np.sqrt(np.clip(np.mean(maps["roughness"][inside]), 0, 1)))}
     mesh = grid_mesh(np.nan_to_num(depth - np.nanmedian(depth)), maps.get("mask"), pitch, step)
     grid_triangles = len(mesh.faces)
     if decimate is not None:
@@ -334,7 +371,7 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
                                interpolation=cv2.INTER_AREA)
         write_png(out / "thumbnail.png", thumbnail)
         _usd(out, mesh, normals, (width_mm, height_mm), support, ior, "./thumbnail.png", panel,
-             title)
+             title, varnish)
         _glb(out, mesh, normals, textures, ior, panel)
         report = {"maps": [str(f) for f in folders], "support": support, "ior": ior,
                   "size_mm": [width_mm, height_mm], "pixel_pitch_mm": pitch,
@@ -344,7 +381,7 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
                   "non_finite_normals": maps["non_finite_normals"], "pyramids": pyramids,
                   "texture_size": list(textures["albedo"].shape[1::-1]), "pyramidal_tiffs": tiffs,
                   "relief_mm": float(np.ptp(mesh.vertices[:, 2])), **relief,
-                  "albedo_above_1": above_1,
+                  "albedo_above_1": above_1, "varnish": varnish,
                   "depth": depth_source, "assumed_units": maps["assumed"],
                   "normal_map": "tangent space, baked against the exported mesh's vertex normals",
                   "roughness_map": "perceptual roughness = sqrt(GGX alpha of the roughness map)"}

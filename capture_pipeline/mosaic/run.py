@@ -114,10 +114,11 @@ def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True,
                                  [t["offset_px"] for t in spec["tiles"]], stage, spec["model"],
                                  progress=progress, cache_dir=output.folder / ".tiles",
                                  final_dir=output.folder)
-    maps, pitch = [], None
+    maps, pitch, varnishes = [], None, []
     for tile in spec["tiles"]:
         albedo, meta = read_map(tile["maps"], "albedo", pitch_mm=pitch)
         pitch = pitch or meta.get("pixel_pitch_mm")
+        varnishes.append(meta.get("varnish"))
         entry = {"albedo": albedo}
         for name in ("normal", "mask", "roughness", "specular"):
             if find_map(tile["maps"], name) is not None:
@@ -131,11 +132,23 @@ def mosaic_files(tiles_path, out_dir, force: bool = False, depth: bool = True,
     mosaic = compose_maps(maps, transforms, size, blend=spec["blend"])
     with output as stage:
         return _write_mosaic(stage, output.folder, spec, mosaic, registration, transforms,
-                             size, (h, w), pitch, depth)
+                             size, (h, w), pitch, depth, _mosaic_varnish(varnishes))
+
+
+def _mosaic_varnish(varnishes: list) -> dict | None:
+    """The tiles' coat transmissions (their albedos' ``varnish`` metadata,
+    :mod:`capture_pipeline.ps.varnish`) as one: their means, when every tile has one for the
+    same index."""
+    if not varnishes or any(v is None for v in varnishes) or \
+            len({v["ior"] for v in varnishes}) > 1:
+        return None
+    return {"ior": varnishes[0]["ior"],
+            **{key: round(float(np.mean([v[key] for v in varnishes])), 4)
+               for key in ("alpha", "transmission")}}
 
 
 def _write_mosaic(out: Path, final: Path, spec, mosaic, registration, transforms, size,
-                  tile_size, pitch, depth: bool) -> dict:
+                  tile_size, pitch, depth: bool, varnish: dict | None = None) -> dict:
     """The in-memory mosaic's maps, pictures, viewer and report, into ``out`` (a staging
     folder whose files will be in ``final``)."""
     from capture_pipeline.asset.pyramid import write_pyramidal_tiff
@@ -144,7 +157,8 @@ def _write_mosaic(out: Path, final: Path, spec, mosaic, registration, transforms
     from capture_pipeline.mosaic.deepzoom import VIEWER, encode_layers, write_deep_zoom
     from lightsim.atomic import write_text_atomic
 
-    write_map(out, "albedo", mosaic["albedo"], pitch_mm=pitch)
+    write_map(out, "albedo", mosaic["albedo"], pitch_mm=pitch,
+              **({} if varnish is None else {"varnish": varnish}))
     write_map(out, "mask", mosaic["mask"], pitch_mm=pitch)
     written = ["albedo", "mask"]
     if "normal" in mosaic:

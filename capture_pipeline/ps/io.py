@@ -41,7 +41,7 @@ def layout_pitch_mm(layout: dict) -> float | None:
 
 
 def write_ps_maps(out: Path, maps: dict, mask, pitch_mm, cluster_alpha=None,
-                  labels=None) -> dict:
+                  labels=None, varnish: dict | None = None) -> dict:
     """Write the stage's maps through the map contract; returns the report's ``maps`` entry.
 
     ``maps`` holds the (H, W[, 3]) float32 ``albedo``, ``normals``, ``residual`` and, with a
@@ -50,7 +50,9 @@ def write_ps_maps(out: Path, maps: dict, mask, pitch_mm, cluster_alpha=None,
     only what is still to be written (the albedo's EXR, written while every map was held,
     made the 6.26 GiB peak of ``near`` at 100 MP). ``cluster_alpha`` (materials,) and
     ``labels`` (H, W, 0-based) give the fitted GGX roughness per pixel (``DEFAULT_ALPHA``
-    without them).
+    without them). ``varnish`` (the coat's transmission at the capture's lights,
+    :mod:`.varnish`) goes into the albedo's metadata, so that the asset can take the base
+    under the varnish from it wherever the albedo goes.
     """
     from capture_pipeline.maps import write_map
 
@@ -67,7 +69,9 @@ def write_ps_maps(out: Path, maps: dict, mask, pitch_mm, cluster_alpha=None,
                                  pitch_mm=pitch_mm))
     if "reflection" in maps:
         written.append(write_map(out, "specular", maps.pop("reflection"), pitch_mm=pitch_mm))
-    written.append(write_map(out, "albedo", maps.pop("albedo"), pitch_mm=pitch_mm))
+    under = {} if varnish is None else {"varnish": {key: varnish[key] for key in
+                                                    ("ior", "alpha", "transmission")}}
+    written.append(write_map(out, "albedo", maps.pop("albedo"), pitch_mm=pitch_mm, **under))
     written.append(write_map(out, "normal", maps.pop("normals"), pitch_mm=pitch_mm))
     order = ["albedo", "normal", "mask", "residual", "roughness", "materials", "specular"]
     names = sorted((meta["map"] for meta in written), key=order.index)

@@ -50,8 +50,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["BAND_ALIGN", "BYTES_PER_SAMPLE", "check_memory", "parse_memory", "band_rows",
-           "run_tiled", "LOBE_SAMPLES", "sample_stride"]
+__all__ = ["BAND_ALIGN", "BYTES_PER_SAMPLE", "check_memory", "lights_at", "parse_memory",
+           "band_rows", "run_tiled", "LOBE_SAMPLES", "sample_stride"]
 
 LOGGER = logging.getLogger(__name__)
 
@@ -526,9 +526,12 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
                              "and the images of this capture?")
         mean_residual = float(maps["residual"][mask].mean())
         shadowed, saturated = maps["shadowed"], maps["saturated"]
+        varnish = _varnish_transmission(source, maps["normals"], mask,
+                                        cluster_alpha[labels] if lobe is not None else None,
+                                        ior)
         written = write_ps_maps(stage, maps, mask, layout_pitch_mm(source),
                                 None if lobe is None else cluster_alpha,
-                                None if lobe is None else labels)
+                                None if lobe is None else labels, varnish)
         del maps
         resumed = counts["resumed"]
         if resumed:
@@ -537,7 +540,7 @@ def run_tiled(source: dict, out_dir, method: str, budget: int, flat=None,
         report = {"dataset": str(source.get("path", source["folder"])), "method": method,
                   "route": "bands", "images": k, "backend": _backend(method),
                   "flat_field": None if flat is None else {"frames": str(flat), "mode": flat_mode},
-                  "specular_lobe": lobe,
+                  "specular_lobe": lobe, "varnish": varnish,
                   "memory_budget_gib": round(budget / 2**30, 3), "band_rows": rows,
                   "bands": len(tops), "bands_resumed": resumed,
                   "maps": written, "light_directions": source["lights"].tolist(),
@@ -647,6 +650,54 @@ def _assemble(tiles: Path, prefix: str, tops, size) -> dict:
                 if key.startswith("sample_"):
                     maps["samples"].setdefault(key, []).append(band[key])
     return maps
+
+
+def lights_at(source: dict, rows: slice, cols: slice):
+    """((R, C, 3) view, (n, R, C, 3) unit light directions, (n, R, C) irradiance factors) at
+    the pixels of image rows ``rows`` and columns ``cols``: the rig's LEDs seen from the
+    painting plane, or the distant lights (factor 1: their images are divided by the lights'
+    intensities before the solve)."""
+    from capture_pipeline.ps.manifest import nearby_geometry
+    from capture_pipeline.ps.nearby import light_field
+
+    w, h = source["size"]
+    shape = (len(range(h)[rows]), w)
+    if "positions_mm" not in source.get("layout", {}):
+        lights = np.asarray(source["lights"], np.float64)
+        picked = (shape[0], len(range(w)[cols]))
+        return (np.broadcast_to(np.array([0.0, 0.0, 1.0]), picked + (3,)),
+                np.broadcast_to(lights[:, None, None, :], (len(lights),) + picked + (3,)),
+                np.ones((len(lights),) + picked))
+    nearby = nearby_geometry(source["layout"], h, w, rows)
+    x = np.broadcast_to(nearby["pixel_x_mm"], shape)[:, cols]
+    y = np.broadcast_to(nearby["pixel_y_mm"], shape)[:, cols]
+    points = np.stack([x, y, np.full(x.shape, float(nearby["plane_z_mm"]))], axis=2)
+    unit, factor = light_field(points, nearby["positions_mm"], nearby["directions"],
+                               nearby["anisotropy"], nearby["rgb"].mean(axis=1))
+    view = np.broadcast_to(nearby["view"], shape + (3,))[:, cols]
+    return view, unit, factor
+
+
+def _varnish_transmission(source: dict, normals, mask, alpha, ior: float) -> dict | None:
+    """The coat's transmission at the capture's lights (:mod:`.varnish`) over every
+    ``stride``-th row and column of the final maps; ``alpha`` (H, W) each pixel's fitted
+    roughness (``DEFAULT_ALPHA`` when None)."""
+    from capture_pipeline.ps.io import DEFAULT_ALPHA
+    from capture_pipeline.ps.varnish import sampled_transmission
+
+    stride = source["stride"]
+    rows, cols = slice(stride // 2, None, stride), slice(stride // 2, None, stride)
+    inside = mask[rows, cols] & np.isfinite(normals[rows, cols]).all(axis=2)
+    if not inside.any():
+        return None
+    view, unit, factor = lights_at(source, rows, cols)
+    sampled_alpha = np.full(int(inside.sum()), DEFAULT_ALPHA) if alpha is None else \
+        alpha[rows, cols][inside]
+    return {**sampled_transmission(normals[rows, cols][inside].astype(np.float64),
+                                   sampled_alpha, view[inside], unit[:, inside],
+                                   factor[:, inside], ior),
+            "meaning": "albedo over the paint's base reflectance under a varnish of this "
+                       "index and GGX alpha (the fitted lobe's), at this capture's lights"}
 
 
 def _band_highlight(source: dict, normals, alpha, specular, rows: slice, ior: float):

@@ -310,7 +310,8 @@ def add_commands(commands) -> None:
                     help="divide by the flat frames, or remove their normal-bias field")
     ps.add_argument("--ior", type=number(1, 3, low_open=True), default=1.55,
                     help="varnish refractive index for the GGX lobe fit of --method near "
-                         "(1.55 oil on wood, 1.45 oil on canvas)")
+                         "and the coat's transmission in the albedo's metadata (1.55 oil on "
+                         "wood, 1.45 oil on canvas)")
     ps.add_argument("--materials", type=count(1, 16), default=1,
                     help="--method near: fit one specular lobe per material (k-means on the "
                          "albedo)")
@@ -363,7 +364,8 @@ def add_commands(commands) -> None:
                        metavar=("W", "H"))
     asset.add_argument("--out", required=True)
     asset.add_argument("--ior", type=number(1, 3),
-                       help="override (default 1.55 wood, 1.45 canvas)")
+                       help="the varnish's index; 1 for a matte painting (default: the one "
+                            "the albedo was measured with, else 1.55 wood, 1.45 canvas)")
     asset.add_argument("--step", type=count(1), default=1, help="a vertex every STEP pixels")
     asset.add_argument("--decimate", type=number(0, 1, low_open=True), metavar="FRACTION",
                        help="keep this fraction of the triangles (quadric error metrics)")

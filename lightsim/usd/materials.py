@@ -10,8 +10,9 @@ The choice of BSDF follows what each UsdPreviewSurface can mean physically:
   textured ``base_color``/``roughness``/``metallic``), which Mitsuba documents as gaining a few
   per cent of energy at mid roughness;
 * ``ior`` of 1 (no interface): ``diffuse``;
-* a Material prim with ``lightsim:bsdf`` (a metal under a coat): that BSDF
-  (:mod:`lightsim.usd.layered`), the UsdPreviewSurface being the other clients' fallback.
+* a Material prim with ``lightsim:bsdf`` (a metal under a coat, a captured varnished paint):
+  that BSDF (:mod:`lightsim.usd.layered`), the UsdPreviewSurface being the other clients'
+  fallback.
 
 Every surface BSDF is wrapped in ``twosided`` (USD gprims are seen from both sides by default),
 ``opacity < 1`` in ``mask``, and a ``normal`` input bound to a texture in ``normalmap``.
@@ -322,7 +323,8 @@ class MaterialTranslator:
             bsdf = {"type": "plastic", "int_ior": ior, "diffuse_reflectance": base} if alpha < 1e-4 \
                 else {"type": "roughplastic", "distribution": "ggx", "alpha": alpha,
                       "int_ior": ior, "diffuse_reflectance": base}
-        layered = layered_bsdf(self.mi, material_prim) if material_prim is not None else None
+        layered = layered_bsdf(self.mi, material_prim, base) if material_prim is not None \
+            else None
         if layered is not None:
             bsdf = layered
         if normal_inp and normal_inp.HasConnectedSource():

@@ -37,9 +37,14 @@ class GBuffer:
 
 def _surface(materials, stage, prim_path: str):
     """(albedo value or texture array, roughness, ior, encoded normal map or None, metal F0
-    or None) of the UsdPreviewSurface bound to a prim; the specification's fallbacks when it
-    has none. A layered metal (``lightsim:bsdf`` on the Material, :mod:`lightsim.usd.layered`)
-    is a metal of its UsdPreviewSurface colour as F0 and its ``lightsim:roughness``."""
+    or None, coat) of the UsdPreviewSurface bound to a prim; the specification's fallbacks when
+    it has none. ``coat``: whether lightsim's renderer puts a varnish over the diffuse
+    (``roughplastic``: a dielectric of scalar roughness, or ``varnished_paint``; a textured
+    roughness is rendered ``principled``, whose diffuse is Lambertian). A layered metal
+    (``lightsim:bsdf`` on the Material, :mod:`lightsim.usd.layered`) is a metal of its
+    UsdPreviewSurface colour as F0 and its ``lightsim:roughness``; a ``varnished_paint`` is
+    its albedo over ``lightsim:coatTransmission`` under a coat of ``lightsim:roughness`` and
+    ``lightsim:coatIor``."""
     from pxr import UsdShade
 
     from lightsim.usd.materials import PREVIEW_SURFACE_DEFAULTS as DEFAULTS
@@ -49,19 +54,27 @@ def _surface(materials, stage, prim_path: str):
     surface = material.ComputeSurfaceSource()[0] if material else None
     if not surface:
         return (np.asarray(DEFAULTS["diffuseColor"]), DEFAULTS["roughness"], DEFAULTS["ior"],
-                None, None)
+                None, None, abs(DEFAULTS["ior"] - 1.0) > 1e-3)
     diffuse, _, texture = materials._input(surface, "diffuseColor", "color")
-    roughness, _, _ = materials._input(surface, "roughness", "float")
+    roughness, roughness_texture, _ = materials._input(surface, "roughness", "float")
     ior, _, _ = materials._input(surface, "ior", "float")
     albedo = texture if texture is not None else np.asarray(diffuse, dtype=np.float64)
     normals = materials.normal_texture(surface)
     normal_map = None if normals is None else normals[1]
-    metal_roughness = material.GetPrim().GetAttribute("lightsim:roughness")
-    if material.GetPrim().HasAttribute("lightsim:bsdf") and metal_roughness and \
-            metal_roughness.HasValue():
+    prim = material.GetPrim()
+    kind = prim.GetAttribute("lightsim:bsdf").Get() if prim.HasAttribute("lightsim:bsdf") \
+        else None
+    layered_roughness = prim.GetAttribute("lightsim:roughness")
+    if kind == "coated_conductor" and layered_roughness and layered_roughness.HasValue():
         f0 = np.asarray(diffuse, dtype=np.float64)[:3]
-        return albedo, float(metal_roughness.Get()), float(ior), normal_map, f0
-    return albedo, float(roughness), float(ior), normal_map, None
+        return albedo, float(layered_roughness.Get()), float(ior), normal_map, f0, False
+    if kind == "varnished_paint":
+        paint = np.clip(albedo / float(prim.GetAttribute("lightsim:coatTransmission").Get()),
+                        0.0, 1.0)
+        return (paint, float(layered_roughness.Get()),
+                float(prim.GetAttribute("lightsim:coatIor").Get()), normal_map, None, True)
+    coat = abs(float(ior) - 1.0) > 1e-3 and roughness_texture is None
+    return albedo, float(roughness), float(ior), normal_map, None, coat
 
 
 def _lookup(texture: np.ndarray, uv: np.ndarray) -> np.ndarray:
@@ -128,7 +141,7 @@ def render_gbuffer(info, translation, width: int, height: int, spp: int = 16) ->
         shape = registry.get(int(index))
         # Shape ids are the translator's keys, "NNNNN:/prim/path".
         prim_path = shape.id().split(":", 1)[-1] if shape is not None else ""
-        base, r, n, normal_map, f0 = _surface(materials, info.stage, prim_path)
+        base, r, n, normal_map, f0, _ = _surface(materials, info.stage, prim_path)
         mask = hit & (shape_index == index)
         roughness[mask], ior[mask] = r, n
         if f0 is not None:

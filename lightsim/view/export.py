@@ -152,12 +152,12 @@ def _material(materials, stage, prim_path: str, textures: dict) -> dict:
 
     from pxr import UsdShade
 
-    albedo, roughness, ior, normal_map, metal_f0 = _surface(materials, stage, prim_path)
+    albedo, roughness, ior, normal_map, metal_f0, coat = _surface(materials, stage, prim_path)
     entry = {"prim": prim_path, "roughness": float(roughness), "ior": float(ior)}
     if metal_f0 is not None:       # a layered metal: GGX with Schlick's Fresnel of its F0
         bound = UsdShade.MaterialBindingAPI(stage.GetPrimAtPath(prim_path)).ComputeBoundMaterial()
         entry.update(metal=str(bound[0].GetPath()), metalF0=[float(c) for c in metal_f0])
-    elif abs(float(ior) - 1.0) > 1e-3:    # a varnish: its coat term, as Mitsuba's roughplastic
+    elif coat:          # a varnish: its coat term, as Mitsuba's roughplastic
         from lightsim.validate.shader_export import coat_table
 
         entry.update(coat=True, **coat_table(roughness, ior))
