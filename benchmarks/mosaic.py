@@ -1,6 +1,7 @@
 """Benchmark: an out-of-core mosaic (capture_pipeline.mosaic.large) of tiles of the reference
 stand's size (11656 x 8742 px, 50 % overlap): seconds per tile (conversion, registration on
-reduced copies, composition streamed to TIFF, Deep Zoom) and peak RSS, the tiles written
+reduced copies, composition streamed to TIFF, the depth integrated out of core, Deep Zoom)
+and peak RSS, the tiles written
 first by another process (procedural paint texture and relief, through the map contract).
 
     .venv/bin/python benchmarks/mosaic.py [--grid 2x2] [--tile-size 11656x8742] [--keep DIR]
@@ -69,6 +70,7 @@ report = compose_large(tiles, offsets, f"{folder}/mosaic", progress=progress)
 print(json.dumps({"marks": marks, "size_px": report["size_px"],
                   "registration_rms_px": report["registration_rms_px"],
                   "registration_scale": report["registration_scale"],
+                  "depth": report["depth"],
                   "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20}))
 """
 
@@ -98,14 +100,19 @@ def main() -> None:
     converted = marks[f"tile {n - 1} converted"]
     registered = marks["registered"] - converted
     composed = marks["normals written"] - marks["registered"]
-    pyramids = marks["done"] - marks["normals written"]
+    depth = marks["depth integrated"] - marks["normals written"]
+    pyramids = marks["done"] - marks["depth integrated"]
     print(f"{n} tiles of {w} x {h} px -> {r['size_px'][0]} x {r['size_px'][1]} px "
           f"({r['size_px'][0] * r['size_px'][1] / 1e6:.0f} MP), registered at 1/"
           f"{r['registration_scale']:.2f} (RMS {r['registration_rms_px']:.2f} full-size px)")
-    print(f"{'per tile, s':<14} {'convert':>8} {'register':>9} {'compose':>8} {'deep zoom':>10} "
-          f"{'total':>7} {'peak RSS GiB':>13}")
+    print(f"depth: reduced {r['depth']['coarse_factor']}x for the coarse level, "
+          f"{r['depth']['blocks']} blocks of {r['depth']['block_px']} px, margin "
+          f"{r['depth']['margin_px']} px")
+    print(f"{'per tile, s':<14} {'convert':>8} {'register':>9} {'compose':>8} {'depth':>6} "
+          f"{'deep zoom':>10} {'total':>7} {'peak RSS GiB':>13}")
     print(f"{'':<14} {converted / n:>8.1f} {registered / n:>9.1f} {composed / n:>8.1f} "
-          f"{pyramids / n:>10.1f} {marks['done'] / n:>7.1f} {r['peak_rss_gib']:>13.2f}")
+          f"{depth / n:>6.1f} {pyramids / n:>10.1f} {marks['done'] / n:>7.1f} "
+          f"{r['peak_rss_gib']:>13.2f}")
 
 
 if __name__ == "__main__":

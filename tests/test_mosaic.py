@@ -445,9 +445,10 @@ def test_out_of_core_mosaic_matches_the_in_memory_one(mosaic_run, tmp_path, caps
     """The same six tiles through ``capture mosaic --memory 1MB`` (over the budget: composed
     out of core by libvips, ``capture_pipeline.mosaic.large``): the same canvas and transforms
     as in memory, its albedo within 45 dB PSNR of the in-memory mosaic's (measured 60 dB: the
-    two bicubic resamplers differ) and its normals within 0.05 deg; a Deep Zoom viewer
-    written; a rerun resumes from the converted tiles. Poisson blending out of core is
-    refused, named."""
+    two bicubic resamplers differ) and its normals within 0.05 deg; its depth, integrated out
+    of core (capture_pipeline.integration.streaming), the in-memory mosaic's within 1 % RMS of
+    the relief's range; a Deep Zoom viewer written; a rerun resumes from the converted tiles
+    and the integrated blocks. Poisson blending out of core is refused, named."""
     import json
 
     import pyvips
@@ -476,11 +477,21 @@ def test_out_of_core_mosaic_matches_the_in_memory_one(mosaic_run, tmp_path, caps
     assert psnr > 45 and angle.mean() < 0.05
     assert (out / "deepzoom" / "viewer.html").is_file()
     assert (out / "deepzoom" / "normal.dzi").is_file()
-    converted = sorted((out / ".tiles").iterdir())
-    stamps = [p.stat().st_mtime_ns for p in converted]
+    depth = pyvips.Image.new_from_file(str(out / "depth.tif")).numpy().astype(np.float64)
+    expected = read_map(mosaic_run["out"], "depth")[0]
+    both = inside & np.isfinite(depth) & np.isfinite(expected)
+    difference = (depth - expected)[both]
+    depth_rms = np.sqrt(np.mean((difference - difference.mean()) ** 2))
+    with capsys.disabled():
+        print(f"out-of-core depth against in memory: {depth_rms:.5f} mm RMS of "
+              f"{np.ptp(expected[both]):.3f} mm")
+    assert report["depth"]["units"] == "mm" and depth_rms < 0.01 * np.ptp(expected[both])
+    converted = sorted((out / ".tiles").glob("tile_*"))
+    blocks = sorted((out / ".tiles" / "depth").glob("block_*"))
+    stamps = [p.stat().st_mtime_ns for p in converted + blocks]
     assert main(["capture", "mosaic", str(tiles), "--out", str(out), "--memory", "1MB",
                  "--force"]) == 0
-    assert [p.stat().st_mtime_ns for p in sorted((out / ".tiles").iterdir())] == stamps
+    assert [p.stat().st_mtime_ns for p in converted + blocks] == stamps
     poisson = mosaic_run["folder"] / "large_poisson.yaml"
     poisson.write_text("blend: poisson\n" + tiles.read_text())
     assert main(["capture", "mosaic", str(poisson), "--out", str(tmp_path / "p"), "--memory",

@@ -16,9 +16,12 @@ machine has. Here no full-size map is ever held:
    region while it writes ``albedo.tif``, ``normal.tif`` and ``mask.tif`` (float, tiled,
    pyramidal BigTIFF) and the Deep Zoom folder (:mod:`.deepzoom`).
 
-What is not done at this size: Poisson blending (feathering only), the mosaic's depth (a
-2-gigapixel integration needs a multigrid solver of its own) and EXR maps of the contract (the
-mosaic's maps are TIFFs; their metadata is in ``report.json``).
+4. the mosaic's normals are integrated out of core into ``depth.tif``
+   (:mod:`capture_pipeline.integration.streaming`: a coarse least squares of the whole, then
+   the fine residual block by block).
+
+What is not done at this size: Poisson blending (feathering only) and EXR maps of the contract
+(the mosaic's maps are TIFFs; their metadata is in ``report.json``).
 """
 
 from __future__ import annotations
@@ -50,8 +53,14 @@ def _convert(folder: Path, cache: Path, index: int, pitch) -> dict:
     import pyvips
 
     from capture_pipeline.maps import find_map, read_map
+    from lightsim.atomic import write_text_atomic
 
     paths, pitch_found = {}, pitch
+    # the pitch read with the albedo, kept beside the converted tiles for a rerun that does
+    # not read the maps again
+    recorded = cache / f"tile_{index:03d}.json"
+    if recorded.is_file():
+        pitch_found = pitch_found or json.loads(recorded.read_text()).get("pixel_pitch_mm")
     for name in ("albedo", "normal", "mask"):
         target = cache / f"tile_{index:03d}_{name}.tif"
         paths[name] = target
@@ -59,6 +68,8 @@ def _convert(folder: Path, cache: Path, index: int, pitch) -> dict:
             continue
         values, meta = read_map(folder, name, pitch_mm=pitch_found, dtype=np.float32)
         pitch_found = pitch_found or meta.get("pixel_pitch_mm")
+        if name == "albedo":
+            write_text_atomic(recorded, json.dumps({"pixel_pitch_mm": pitch_found}) + "\n")
         pixels = np.ascontiguousarray(values if name != "mask" else
                                       values.astype(np.uint8) * np.uint8(255))
         del values
@@ -96,7 +107,7 @@ def _feather(width: int, height: int):
 
 def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
                   registration_px: int = REGISTRATION_PX, progress=None, cache_dir=None,
-                  final_dir=None) -> dict:
+                  final_dir=None, depth: bool = True) -> dict:
     """Register and compose tiles' maps folders into ``out_dir`` without holding the mosaic.
 
     Parameters
@@ -112,6 +123,10 @@ def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
     final_dir : path, optional
         Where ``out_dir``'s files will be once committed (a staging folder's target), for
         the paths the report gives.
+    depth : bool
+        Integrate the mosaic's normals into ``depth.tif`` (heights in mm, or pixels without a
+        pitch), out of core (:mod:`capture_pipeline.integration.streaming`), its finished
+        blocks kept in ``cache_dir/depth`` for a rerun.
 
     Returns
     -------
@@ -128,7 +143,7 @@ def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
     out = Path(out_dir)
     cache = Path(cache_dir) if cache_dir is not None else out / ".tiles"
     cache.mkdir(parents=True, exist_ok=True)
-    total = 2 * len(folders) + 4
+    total = 2 * len(folders) + 5
     pitch, tiles = None, []
     for index, folder in enumerate(folders):
         tiles.append(_convert(Path(folder), cache, index, pitch))
@@ -216,6 +231,21 @@ def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
     written["mask"] = "mask.tif"
     if progress:
         progress(2 * len(folders) + 3, total, "normals written")
+    relief = None
+    if depth and "normal" in written:
+        from capture_pipeline.integration.streaming import integrate_streaming
+
+        # the blocks of an interrupted run count again: the mosaic is written anew from the
+        # same converted tiles, transforms and gains
+        made_of = json.dumps([[str(p), p.stat().st_mtime_ns] for tile in tiles
+                              for p in tile["paths"].values()] + [
+            np.round(transforms, 4).tolist(), np.round(reduced["gains"], 5).tolist()])
+        relief = integrate_streaming(out / "normal.tif", out / "mask.tif", out / "depth.tif",
+                                     pitch or 1.0, cache / "depth", inputs_key=made_of)
+        relief["units"] = "mm" if pitch else "px"
+        written["depth"] = "depth.tif"
+        if progress:
+            progress(2 * len(folders) + 4, total, "depth integrated")
     # Deep Zoom from the written TIFFs (8 bits), as the in-memory mosaic's viewer has it
     _deep_zoom(out, written, pitch, len(tiles))
     report = {"tiles": [str(f) for f in folders], "size_px": [width, height],
@@ -225,6 +255,7 @@ def compose_large(folders: list, offsets, out_dir, model: str = "similarity",
               "pairs": registration["pairs"], "skipped_pairs": registration["skipped"],
               "exposure_gains": reduced["gains"].tolist(), "seams": reduced["seams"],
               "seams_at_scale": coarse, "maps": written, "transforms": transforms.tolist(),
+              "depth": relief,
               "blend": "feathered (distance to the border), out of core",
               "viewer": str(Path(final_dir or out) / "deepzoom" / VIEWER)}
     write_text_atomic(out / "report.json", json.dumps(report, indent=2) + "\n")
