@@ -704,28 +704,23 @@ def _band_highlight(source: dict, normals, alpha, specular, rows: slice, ior: fl
     """(k, rows, W) fitted GGX highlights of one band (grey), on the painting plane."""
     from capture_pipeline.ps import fused
     from capture_pipeline.ps.manifest import nearby_geometry
-    from capture_pipeline.ps.nearby import light_field, sum_by_image
+    from capture_pipeline.ps.nearby import sum_by_image
     from capture_pipeline.ps.specular import ggx_basis
 
     w, h = source["size"]
     nearby = nearby_geometry(source["layout"], h, w, rows)
     k = len(source["names"])
-    intensities = nearby["rgb"].mean(axis=1)
-    geometry = dict(directions=nearby["directions"], anisotropy=nearby["anisotropy"])
     if fused.available():
         return fused.ggx_highlight_fused(normals, nearby["positions_mm"], nearby["pixel_x_mm"],
                                          nearby["pixel_y_mm"], nearby["plane_z_mm"],
                                          nearby["view"], alpha, specular, ior,
-                                         intensities=intensities, owner=nearby["owner"],
-                                         images=k, **geometry)
+                                         intensities=nearby["rgb"].mean(axis=1),
+                                         owner=nearby["owner"], images=k,
+                                         directions=nearby["directions"],
+                                         anisotropy=nearby["anisotropy"])
     shape = normals.shape[:2]
-    points = np.stack([np.broadcast_to(nearby["pixel_x_mm"], shape),
-                       np.broadcast_to(nearby["pixel_y_mm"], shape),
-                       np.full(shape, float(nearby["plane_z_mm"]))], axis=2)
-    unit, factor = light_field(points, nearby["positions_mm"], intensities=intensities,
-                               **geometry)
+    view, unit, factor = lights_at(source, rows, slice(None))
     highlight = np.zeros((k,) + shape)
-    view = np.broadcast_to(nearby["view"], shape + (3,))
     for value in np.unique(alpha):
         where = (alpha == value) & np.isfinite(normals).all(axis=2)
         _, basis = ggx_basis(normals[where], unit[:, where], view[where], factor[:, where],
