@@ -652,3 +652,9 @@ def test_a_varnished_capture_carries_its_coat_for_lightsim_and_its_albedo_for_th
     assert main(args + [str(tmp_path / "matte"), "--ior", "1"]) == 0
     matte = Usd.Stage.Open(str(tmp_path / "matte" / "painting.usda"))
     assert not matte.GetPrimAtPath("/Painting/Looks/Paint").HasAttribute("lightsim:bsdf")
+    write_map(tmp_path / "maps", "albedo", np.full((48, 60, 3), 0.3),
+              varnish={"ior": 1.55, "alpha": 0.35, "transmission": float("nan")})
+    assert main(args + [str(tmp_path / "nan")]) == 2
+    err = capsys.readouterr().err
+    assert "albedo.exr" in err and "coat transmission of nan" in err and "--ior 1" in err
+    assert not (tmp_path / "nan").exists()

@@ -437,3 +437,23 @@ def test_flat_field_rejects_mismatched_or_unlit_frames():
         correct_radiometric(np.ones((4, 8, 8)), flats)
     with pytest.raises(ValueError, match="flat-target normals"):
         rotate_by_bias(np.ones((8, 8, 3)), np.ones((4, 8, 3)))
+
+
+def test_the_lobe_fit_survives_a_pixel_whose_diffuse_bases_are_parallel():
+    """A pixel whose two diffuse bases are proportional (every LED that reaches it at one
+    incidence, as for a failed normal) makes its Gram matrix singular: the fit must still give
+    the cluster's specular albedo (0.5 here, to 1e-6) and reproduce that pixel's observation.
+    With the absolute 1e-30 ridge the inverse was noise: s 0.467, or LinAlgError on the demo."""
+    from capture_pipeline.ps.specular import _fit_linear
+
+    rng = np.random.default_rng(1)
+    diffuse = rng.uniform(0.1, 1.0, (2, 6, 4))
+    diffuse[1, :, 0] = 0.3 * diffuse[0, :, 0]
+    specular = rng.uniform(0.0, 1.0, (6, 4))
+    observed = 0.7 * diffuse[0] + 0.2 * diffuse[1] + 0.5 * specular
+    coefficients, s, residual = _fit_linear(observed, diffuse, specular)
+    assert abs(s - 0.5) < 1e-6
+    np.testing.assert_allclose(coefficients[:, 1:], [[0.7] * 3, [0.2] * 3], atol=1e-6)
+    fitted = np.einsum("ip,ikp->kp", coefficients, diffuse) + s * specular
+    np.testing.assert_allclose(fitted, observed, atol=1e-5)
+    assert residual.max() < 1e-9

@@ -52,3 +52,23 @@ def test_the_rough_coats_lobe_is_one_factor_per_direction():
 
 def test_no_interface_lets_everything_through():
     assert np.all(coat_factor(np.linspace(0, 1, 5), 0.3, 1.0) == 1.0)
+
+
+def test_a_failed_normal_is_left_out_of_the_mean_not_let_into_it():
+    """A normal facing away from the camera (a failed fit: 5 of seed 0's 6912 pixels) has no
+    transmission; the sample's mean is that of the others, and the count says how many were
+    left out (it made the whole mean NaN, and the asset divided by it)."""
+    from capture_pipeline.ps.varnish import rig_transmission, sampled_transmission
+
+    normals = np.array([[0.0, 0.0, 1.0], [0.1, 0.0, 0.995], [0.0, 0.0, -1.0]])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    view = np.tile([0.0, 0.0, 1.0], (3, 1))
+    unit = np.array([[[0.0, np.sin(a), np.cos(a)]] * 3 for a in np.radians([15, 45])])
+    factor = np.ones((2, 3))
+    each = rig_transmission(normals, view, unit, factor, 0.25, IOR)
+    assert np.isfinite(each[:2]).all() and np.isnan(each[2])
+    sampled = sampled_transmission(normals, np.full(3, 0.25), view, unit, factor, IOR)
+    assert sampled["transmission"] == round(float(each[:2].mean()), 4)
+    assert (sampled["pixels"], sampled["undefined"]) == (2, 1)
+    assert sampled_transmission(normals[2:], np.full(1, 0.25), view[2:], unit[:, 2:],
+                                factor[:, 2:], IOR) is None

@@ -331,6 +331,11 @@ def write_painting_asset(maps_dir, out_dir, support: str, size_mm, ior: float | 
                        "is clipped", maps_dir, 100 * above_1)
     varnish = None
     if ior > 1.0 and maps["varnish"]:
+        if not 0.0 < float(maps["varnish"]["transmission"]) <= 1.0:     # NaN fails too
+            raise AssetInputError(
+                f"{maps['albedo_file']}: its varnish metadata gives a coat transmission of "
+                f"{maps['varnish']['transmission']} (it must lie in (0, 1]); rerun capture ps "
+                "on these frames, or give --ior 1 for a matte asset")
         # roughplastic takes one roughness: the paint's mean (perceptual, sqrt(alpha))
         varnish = {"bsdf": "varnished_paint", "transmission": float(maps["varnish"]["transmission"]),
                    "roughness": float(np.sqrt(np.clip(np.mean(maps["roughness"][inside]), 0, 1)))}

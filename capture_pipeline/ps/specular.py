@@ -87,8 +87,11 @@ def _fit_linear(observed, diffuse, specular):
     ``diffuse`` is (m, k, P): m bases per pixel, eliminated pixel by pixel (projected out), so
     the shared specular albedo is a closed-form 1-D least squares on what they leave.
     Returns ((m, P) coefficients, s, (P,) residual sum of squares)."""
-    gram = np.einsum("ikp,jkp->pij", diffuse, diffuse) + 1e-30 * np.eye(len(diffuse))
-    inverse = np.linalg.inv(gram)
+    gram = np.einsum("ikp,jkp->pij", diffuse, diffuse)
+    # a ridge relative to each pixel's own scale: where the bases are parallel (every lit LED
+    # at one incidence) the absolute 1e-30 left the matrix singular
+    ridge = 1e-12 * np.trace(gram, axis1=1, axis2=2)[:, None, None] + 1e-300
+    inverse = np.linalg.inv(gram + ridge * np.eye(len(diffuse)))
 
     def project_out(values):                    # (k, P) minus its per-pixel diffuse fit
         coefficients = np.einsum("pij,jkp,kp->ip", inverse, diffuse, values)

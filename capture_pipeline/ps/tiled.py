@@ -693,11 +693,13 @@ def _varnish_transmission(source: dict, normals, mask, alpha, ior: float) -> dic
     view, unit, factor = lights_at(source, rows, cols)
     sampled_alpha = np.full(int(inside.sum()), DEFAULT_ALPHA) if alpha is None else \
         alpha[rows, cols][inside]
-    return {**sampled_transmission(normals[rows, cols][inside].astype(np.float64),
-                                   sampled_alpha, view[inside], unit[:, inside],
-                                   factor[:, inside], ior),
-            "meaning": "albedo over the paint's base reflectance under a varnish of this "
-                       "index and GGX alpha (the fitted lobe's), at this capture's lights"}
+    sampled = sampled_transmission(normals[rows, cols][inside].astype(np.float64), sampled_alpha,
+                                   view[inside], unit[:, inside], factor[:, inside], ior)
+    if sampled is None:
+        return None
+    return {**sampled, "meaning": "albedo over the paint's base reflectance under a varnish of "
+                                  "this index and GGX alpha (the fitted lobe's), at this "
+                                  "capture's lights"}
 
 
 def _band_highlight(source: dict, normals, alpha, specular, rows: slice, ior: float):

@@ -101,7 +101,8 @@ def coat_factor(mu, alpha: float, ior: float) -> np.ndarray:
 
 
 def rig_transmission(normals, view, unit, factor, alpha: float, ior: float) -> np.ndarray:
-    """(...) albedo photometric stereo sees over the base, per pixel (module docstring).
+    """(...) albedo photometric stereo sees over the base, per pixel (module docstring): NaN
+    where no light reaches the normal or the normal faces away from the camera (a failed fit).
 
     Parameters
     ----------
@@ -118,15 +119,17 @@ def rig_transmission(normals, view, unit, factor, alpha: float, ior: float) -> n
     cosines = np.einsum("k...j,...j->k...", np.asarray(unit, dtype=np.float32), normals)
     lit = np.clip(cosines, 0.0, None)
     weights = (np.asarray(factor, dtype=np.float32) * lit) ** 2
-    seen = np.sum(weights * coat_factor(lit, alpha, ior), axis=0) / np.sum(weights, axis=0)
+    total = np.sum(weights, axis=0)
+    seen = np.sum(weights * coat_factor(lit, alpha, ior), axis=0) / np.where(total > 0, total, 1)
     mu_view = np.einsum("...j,...j->...", normals, np.broadcast_to(view, normals.shape))
-    return seen * coat_factor(mu_view, alpha, ior)
+    return np.where((total > 0) & (mu_view > 0), seen * coat_factor(mu_view, alpha, ior), np.nan)
 
 
-def sampled_transmission(normals, alpha, view, unit, factor, ior: float) -> dict:
+def sampled_transmission(normals, alpha, view, unit, factor, ior: float) -> dict | None:
     """The coat's transmission over a sample of pixels, for the stage's report and the albedo's
     metadata (``varnish``): its mean, which the asset divides out (:mod:`lightsim.usd.layered`,
-    ``varnished_paint``), and its 1st and 99th percentiles.
+    ``varnished_paint``), and its 1st and 99th percentiles, over the pixels where it is defined
+    (:func:`rig_transmission`); None where it is defined nowhere.
 
     Parameters
     ----------
@@ -143,8 +146,12 @@ def sampled_transmission(normals, alpha, view, unit, factor, ior: float) -> dict
         where = alpha == value
         transmission[where] = rig_transmission(normals[where], view[where], unit[:, where],
                                                factor[:, where], float(value), ior)
+    defined = np.isfinite(transmission)
+    if not defined.any():
+        return None
+    transmission, alpha = transmission[defined], np.asarray(alpha)[defined]
     return {"ior": float(ior), "alpha": round(float(np.mean(alpha)), 4),
             "transmission": round(float(np.mean(transmission)), 4),
             "transmission_p1_p99": [round(float(np.percentile(transmission, q)), 4)
                                     for q in (1, 99)],
-            "pixels": int(len(normals))}
+            "pixels": int(defined.sum()), "undefined": int((~defined).sum())}
