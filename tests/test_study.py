@@ -178,10 +178,15 @@ def test_a_study_runs_on_two_workers_resumes_and_measures_the_swap(tmp_path):
     summary = json.loads((out / "study.json").read_text())
     assert third.returncode == 0 and summary["ran"] == 1 and summary["skipped"] == 2
 
-    study.write_text(study.read_text().replace("spp: 32", "spp: 16"))   # inputs changed
-    fourth = _run(["study", study, "--out", out, "--workers", "2"])
-    summary = json.loads((out / "study.json").read_text())
-    assert fourth.returncode == 0 and summary["ran"] == 3
+    # inputs changed: every job is planned again (its digest no longer matches its job.json)
+    from lightsim.study.run import plan_jobs
+    from lightsim.study.spec import load_study
+
+    tasks, records = plan_jobs(load_study(study), out)
+    assert not tasks and len(records) == 3
+    study.write_text(study.read_text().replace("spp: 32", "spp: 16"))
+    tasks, records = plan_jobs(load_study(study), out)
+    assert len(tasks) == 3 and not records
 
 
 def _pick_two_in_a_browser(out: Path, tmp_path: Path) -> None:
@@ -265,7 +270,7 @@ def test_an_unreachable_scheduler_is_a_clear_error(tmp_path):
     assert result.returncode == 2, result.stderr
     assert "--scheduler tcp://127.0.0.1:9" in result.stderr
     assert "cannot reach the Dask scheduler" in result.stderr
-    assert time.monotonic() - t0 < 120
+    assert time.monotonic() - t0 < 60
 
 
 def _start(study, out):

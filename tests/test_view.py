@@ -32,8 +32,23 @@ def viewer(tmp_path_factory):
     return out, result
 
 
+@pytest.fixture(scope="module")
+def page(viewer, tmp_path_factory):
+    """One headless Chromium on the viewer for the tests that read its pixels (a browser and a
+    hypothesis's shaders compiled once: SwiftShader takes about 10 s for them)."""
+    from tests.browser import headless_chromium
+
+    browser = headless_chromium(tmp_path_factory.mktemp("profile"), "400,300")
+    try:
+        _open(browser, viewer[0])
+        yield browser
+    finally:
+        browser.quit()
+
+
 def _show(browser, hypothesis):
-    """Select a hypothesis and stop the flicker (the lights at their mean)."""
+    """Select a hypothesis, stop the flicker (the lights at their mean) and wait for the
+    viewer to have drawn it."""
     from selenium.webdriver.common.by import By
     from selenium.webdriver.support.ui import Select
 
@@ -41,7 +56,12 @@ def _show(browser, hypothesis):
     box = browser.find_element(By.ID, "flicker")
     if box.is_selected():
         box.click()
-    time.sleep(1.5)
+    t0 = time.monotonic()
+    while not browser.execute_script(
+            f"return window.lightsimShown === '{hypothesis}' && "
+            "window.lightsimFrames > window.lightsimShownAt + 2"):
+        assert time.monotonic() - t0 < 90, f"the viewer never drew {hypothesis}"
+        time.sleep(0.2)
 
 
 def _radiance(browser, baked=True) -> np.ndarray:
@@ -144,49 +164,6 @@ def _inside_the_spots(gbuffer, variants) -> np.ndarray:
     return inside
 
 
-def test_the_viewers_direct_light_is_the_reference_shaders(viewer, tmp_path):
-    """The viewer's radiance (its float target, before tone mapping) against
-    :func:`lightsim.validate.shader.shade` (its coat model, the viewer's) on the path tracer's
-    G-buffer (the same camera, the same materials and lights), under the museum's LED spots: on every pixel of a flat
-    material inside both spots' cones, within 0.2 % (median) and 0.5 % (90th percentile)."""
-    from lightsim.usd.stage import open_stage
-    from lightsim.usd.translate import translate_stage
-    from lightsim.validate.gbuffer import render_gbuffer, scene_point_lights
-    from lightsim.validate.shader import shade
-    from tests.browser import headless_chromium
-
-    out, _ = viewer
-    browser = headless_chromium(tmp_path / "profile", "400,300")
-    try:
-        _open(browser, out)
-        _show(browser, "museum_led")
-        radiance = _radiance(browser, baked=False)[..., :3]
-    finally:
-        browser.quit()
-    info = open_stage(CAMERINO, {"lighting": "museum_led", **ROOM})
-    translation = translate_stage(info, CAMERA)
-    gbuffer = render_gbuffer(info, translation, *SIZE)
-    lights = scene_point_lights(info)
-    expected = shade(gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.roughness,
-                     gbuffer.ior, gbuffer.camera_position, lights, diffuse_model="coat",
-                     metal_f0=gbuffer.metal_f0)
-    # pixels of flat materials (the albedo constant over their 5 x 5 neighbourhood: a
-    # texture's detail is sampled differently by a mip-mapped GPU and the point-sampled
-    # G-buffer), lit (inside both shaders' light: the numpy shader has no cones)
-    from scipy.ndimage import generic_filter
-
-    albedo = np.nan_to_num(gbuffer.albedo.sum(axis=2), nan=-1.0)
-    flat = generic_filter(albedo, np.ptp, size=5) < 1e-4
-    ours, truth = radiance.sum(axis=2), expected.sum(axis=2)
-    lit = flat & np.isfinite(truth) & (truth > 0.05 * np.nanmax(truth))
-    lit &= _inside_the_spots(gbuffer, {"lighting": "museum_led", **ROOM})
-    ratio = ours[lit] / truth[lit]
-    assert lit.sum() > 200
-    # measured: median 1.00001, 5th to 95th percentile 0.9998 to 1.0001
-    assert abs(np.median(ratio) - 1) < 0.002
-    assert np.percentile(np.abs(ratio - 1), 90) < 0.005
-
-
 def test_the_viewers_metals_are_the_reference_shaders(tmp_path):
     """With the corami (a layered metal, which the viewer shows as a metal of its
     normal-incidence colour: no diffuse, GGX with Schlick's Fresnel) under the museum's
@@ -232,71 +209,6 @@ def test_the_viewers_metals_are_the_reference_shaders(tmp_path):
     # measured: 774 pixels, median 0.99977, 90 % within 0.16 %
     assert abs(np.median(ratio) - 1) < 0.002, np.median(ratio)
     assert np.percentile(np.abs(ratio - 1), 90) < 0.005
-
-
-@pytest.mark.parametrize("hypothesis", ["night_candles", "day"])
-def test_the_display_pass_is_lightsim_tonemaps_model(viewer, tmp_path, hypothesis):
-    """The canvas against :func:`lightsim.perception.models.perceive` and
-    :func:`lightsim.perception.display.encode_display` run in numpy on the viewer's own float
-    target (colour and scotopic luminance), at the viewer's adaptation: the mesopic model by
-    candlelight (the rods' signal from the alpha channel), the photopic one by day; within one
-    8-bit level on average, three on 99 % of the pixels."""
-    from lightsim.exr import XYZ_TO_REC709
-    from lightsim.perception.display import encode_display
-    from lightsim.perception.models import Adaptation, perceive
-    from tests.browser import headless_chromium
-
-    out, _ = viewer
-    display = _hypothesis_data(out, hypothesis)["display"]
-    browser = headless_chromium(tmp_path / "profile", "400,300")
-    try:
-        _open(browser, out)
-        _show(browser, hypothesis)
-        radiance = _radiance(browser)
-        canvas = _canvas(browser)
-    finally:
-        browser.quit()
-    assert display["model"] == {"night_candles": "mesopic", "day": "photopic"}[hypothesis]
-    adaptation = Adaptation(display["adaptation_cd_m2"], display["scotopic_adaptation_cd_m2"],
-                            tuple(display["white_xy"]), "given")
-    xyz = radiance[..., :3] @ np.linalg.inv(XYZ_TO_REC709).T
-    shown, parameters = perceive(xyz, radiance[..., 3], display["model"], adaptation)
-    expected = encode_display(shown).astype(float)
-    difference = np.abs(canvas - expected)
-    assert difference.mean() < 1.0 and np.percentile(difference, 99) <= 3, (
-        difference.mean(), np.percentile(difference, 99))
-    if hypothesis == "night_candles":
-        assert parameters["m"] == pytest.approx(display["m"], rel=1e-6)
-        no_rods, _ = perceive(xyz, 0 * radiance[..., 3], "mesopic", adaptation)
-        assert np.abs(encode_display(no_rods) - expected).mean() > 1.0   # the rods show
-
-
-@pytest.mark.parametrize("hypothesis", ["museum_led", "night_candles"])
-def test_the_viewers_rod_signal_is_the_path_tracers(viewer, tmp_path, hypothesis):
-    """Scotopic over photopic luminance of the viewer's direct light (its alpha channel: each
-    light's scotopic intensity, each material's scotopic albedo under it) against the spectral
-    path tracer's ``scotopic.Y`` over ``Y`` with direct light alone, summed over the pixels
-    both light: within 2 %."""
-    from lightsim.render import RenderSettings, render_channels
-    from tests.browser import headless_chromium
-
-    out, _ = viewer
-    browser = headless_chromium(tmp_path / "profile", "400,300")
-    try:
-        _open(browser, out)
-        _show(browser, hypothesis)
-        radiance = _radiance(browser, baked=False)
-    finally:
-        browser.quit()
-    channels, _ = render_channels(CAMERINO, {"lighting": hypothesis, **ROOM}, CAMERA,
-                                  RenderSettings(spp=32, pass_spp=32, resolution=SIZE,
-                                                 max_depth=2))
-    ours_y = radiance[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
-    truth_y, truth_s = channels[..., 1].astype(float), channels[..., 3].astype(float)
-    lit = (ours_y > 0.02 * np.percentile(ours_y, 99)) & (truth_y > 0) & np.isfinite(truth_s)
-    ours = radiance[..., 3][lit].sum() / ours_y[lit].sum()
-    truth = truth_s[lit].sum() / truth_y[lit].sum()
-    assert ours == pytest.approx(truth, rel=0.02), (ours, truth)
 
 
 def test_the_validation_loop_measures_what_the_bake_brings(viewer, tmp_path):
@@ -537,3 +449,91 @@ def test_the_baked_metals_carry_the_first_moment_of_their_light(viewer):
         names = set(mesh["primitives"][0]["attributes"])
         assert ({"_MOMENTX", "_MOMENTY", "_MOMENTZ"} <= names) == (mesh["name"] in metals), \
             (mesh["name"], names)
+
+
+# The tests that read the shared page: last, for its browser draws until the module ends.
+def test_the_viewers_direct_light_is_the_reference_shaders(page):
+    """The viewer's radiance (its float target, before tone mapping) against
+    :func:`lightsim.validate.shader.shade` (its coat model, the viewer's) on the path tracer's
+    G-buffer (the same camera, the same materials and lights), under the museum's LED spots: on every pixel of a flat
+    material inside both spots' cones, within 0.2 % (median) and 0.5 % (90th percentile)."""
+    from lightsim.usd.stage import open_stage
+    from lightsim.usd.translate import translate_stage
+    from lightsim.validate.gbuffer import render_gbuffer, scene_point_lights
+    from lightsim.validate.shader import shade
+
+    _show(page, "museum_led")
+    radiance = _radiance(page, baked=False)[..., :3]
+    info = open_stage(CAMERINO, {"lighting": "museum_led", **ROOM})
+    translation = translate_stage(info, CAMERA)
+    gbuffer = render_gbuffer(info, translation, *SIZE)
+    lights = scene_point_lights(info)
+    expected = shade(gbuffer.position, gbuffer.normal, gbuffer.albedo, gbuffer.roughness,
+                     gbuffer.ior, gbuffer.camera_position, lights, diffuse_model="coat",
+                     metal_f0=gbuffer.metal_f0)
+    # pixels of flat materials (the albedo constant over their 5 x 5 neighbourhood: a
+    # texture's detail is sampled differently by a mip-mapped GPU and the point-sampled
+    # G-buffer), lit (inside both shaders' light: the numpy shader has no cones)
+    from scipy.ndimage import generic_filter
+
+    albedo = np.nan_to_num(gbuffer.albedo.sum(axis=2), nan=-1.0)
+    flat = generic_filter(albedo, np.ptp, size=5) < 1e-4
+    ours, truth = radiance.sum(axis=2), expected.sum(axis=2)
+    lit = flat & np.isfinite(truth) & (truth > 0.05 * np.nanmax(truth))
+    lit &= _inside_the_spots(gbuffer, {"lighting": "museum_led", **ROOM})
+    ratio = ours[lit] / truth[lit]
+    assert lit.sum() > 200
+    # measured: median 1.00001, 5th to 95th percentile 0.9998 to 1.0001
+    assert abs(np.median(ratio) - 1) < 0.002
+    assert np.percentile(np.abs(ratio - 1), 90) < 0.005
+
+
+@pytest.mark.parametrize("hypothesis", ["night_candles", "day"])
+def test_the_display_pass_is_lightsim_tonemaps_model(viewer, page, hypothesis):
+    """The canvas against :func:`lightsim.perception.models.perceive` and
+    :func:`lightsim.perception.display.encode_display` run in numpy on the viewer's own float
+    target (colour and scotopic luminance), at the viewer's adaptation: the mesopic model by
+    candlelight (the rods' signal from the alpha channel), the photopic one by day; within one
+    8-bit level on average, three on 99 % of the pixels."""
+    from lightsim.exr import XYZ_TO_REC709
+    from lightsim.perception.display import encode_display
+    from lightsim.perception.models import Adaptation, perceive
+
+    display = _hypothesis_data(viewer[0], hypothesis)["display"]
+    _show(page, hypothesis)
+    radiance = _radiance(page)
+    canvas = _canvas(page)
+    assert display["model"] == {"night_candles": "mesopic", "day": "photopic"}[hypothesis]
+    adaptation = Adaptation(display["adaptation_cd_m2"], display["scotopic_adaptation_cd_m2"],
+                            tuple(display["white_xy"]), "given")
+    xyz = radiance[..., :3] @ np.linalg.inv(XYZ_TO_REC709).T
+    shown, parameters = perceive(xyz, radiance[..., 3], display["model"], adaptation)
+    expected = encode_display(shown).astype(float)
+    difference = np.abs(canvas - expected)
+    assert difference.mean() < 1.0 and np.percentile(difference, 99) <= 3, (
+        difference.mean(), np.percentile(difference, 99))
+    if hypothesis == "night_candles":
+        assert parameters["m"] == pytest.approx(display["m"], rel=1e-6)
+        no_rods, _ = perceive(xyz, 0 * radiance[..., 3], "mesopic", adaptation)
+        assert np.abs(encode_display(no_rods) - expected).mean() > 1.0   # the rods show
+
+
+@pytest.mark.parametrize("hypothesis", ["museum_led", "night_candles"])
+def test_the_viewers_rod_signal_is_the_path_tracers(page, hypothesis):
+    """Scotopic over photopic luminance of the viewer's direct light (its alpha channel: each
+    light's scotopic intensity, each material's scotopic albedo under it) against the spectral
+    path tracer's ``scotopic.Y`` over ``Y`` with direct light alone, summed over the pixels
+    both light: within 2 %."""
+    from lightsim.render import RenderSettings, render_channels
+
+    _show(page, hypothesis)
+    radiance = _radiance(page, baked=False)
+    channels, _ = render_channels(CAMERINO, {"lighting": hypothesis, **ROOM}, CAMERA,
+                                  RenderSettings(spp=32, pass_spp=32, resolution=SIZE,
+                                                 max_depth=2))
+    ours_y = radiance[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
+    truth_y, truth_s = channels[..., 1].astype(float), channels[..., 3].astype(float)
+    lit = (ours_y > 0.02 * np.percentile(ours_y, 99)) & (truth_y > 0) & np.isfinite(truth_s)
+    ours = radiance[..., 3][lit].sum() / ours_y[lit].sum()
+    truth = truth_s[lit].sum() / truth_y[lit].sum()
+    assert ours == pytest.approx(truth, rel=0.02), (ours, truth)

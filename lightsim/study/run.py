@@ -22,7 +22,7 @@ from pathlib import Path
 
 from lightsim.errors import InputError
 
-__all__ = ["SHEET_MAX", "cluster_size", "run_study"]
+__all__ = ["SHEET_MAX", "cluster_size", "plan_jobs", "run_study"]
 
 LOGGER = logging.getLogger(__name__)
 
@@ -43,6 +43,17 @@ def cluster_size(workers: int | None = None) -> tuple[int, int]:
     return n, max(1, cores // n)
 
 
+def _refused(scheduler: str) -> None:
+    """Raise OSError at once where nothing listens at a ``tcp://HOST:PORT`` address (the
+    client would retry for its whole timeout); other schemes are left to the client."""
+    import socket
+    from urllib.parse import urlsplit
+
+    address = urlsplit(scheduler)
+    if address.scheme == "tcp" and address.hostname and address.port:
+        socket.create_connection((address.hostname, address.port), timeout=10).close()
+
+
 def _client(scheduler: str | None, workers: int | None):
     from distributed import Client, LocalCluster
 
@@ -50,6 +61,7 @@ def _client(scheduler: str | None, workers: int | None):
         logging.getLogger(name).setLevel(logging.ERROR)
     if scheduler:
         try:
+            _refused(scheduler)
             return Client(scheduler, timeout="10s"), None, None
         except (OSError, TimeoutError, ValueError) as error:
             raise InputError(f"cannot reach the Dask scheduler ({error}); start one with "
@@ -109,6 +121,30 @@ def _settings(study) -> dict:
     return {k: v for k, v in settings.items() if k in fields}
 
 
+def plan_jobs(study, out_dir, force: bool = False) -> tuple[list, dict]:
+    """(tasks to render, records of the jobs finished with their current digest) of ``study``
+    in ``out_dir``: each job's layer written, its digest computed and compared with its
+    ``job.json`` (:func:`lightsim.study.jobs.finished`), a stale ``job.json`` removed;
+    ``force`` renders every job."""
+    from lightsim.study.jobs import finished, job_digest, write_job_layer
+
+    settings = _settings(study)
+    tasks, records = [], {}
+    for job in study.jobs:
+        folder = Path(out_dir) / "jobs" / job.id
+        layer = write_job_layer(job, study.scene, folder)
+        digest = job_digest(layer, job, {**settings, "time": study.time})
+        done = None if force else finished(folder, digest)
+        if done is not None:
+            records[job.id] = done
+            continue
+        (folder / "job.json").unlink(missing_ok=True)
+        tasks.append({"id": job.id, "folder": str(folder), "layer": str(layer),
+                      "variants": job.variants, "camera": job.camera, "settings": settings,
+                      "digest": digest, "values": job.values, "time": study.time})
+    return tasks, records
+
+
 def run_study(study, out_dir, scheduler: str | None = None, workers: int | None = None,
               force: bool = False, progress: bool = True) -> dict:
     """Run every unfinished job of ``study``, then write its table, sheets and page.
@@ -134,27 +170,13 @@ def run_study(study, out_dir, scheduler: str | None = None, workers: int | None 
     from distributed import as_completed
 
     from lightsim.output import OutputSet
-    from lightsim.study.jobs import finished, job_digest, run_job, write_job_layer
+    from lightsim.study.jobs import run_job
 
     out = Path(out_dir)
-    settings = _settings(study)
     products = ["table.csv", "table.parquet", "index.html", "study.json"]
     t0 = time.perf_counter()
     with OutputSet(out, products, force=True) as stage:
-        tasks, records = [], {}
-        for job in study.jobs:
-            folder = out / "jobs" / job.id
-            layer = write_job_layer(job, study.scene, folder)
-            digest = job_digest(layer, job, {**settings, "time": study.time})
-            done = None if force else finished(folder, digest)
-            if done is not None:
-                records[job.id] = done
-                continue
-            (folder / "job.json").unlink(missing_ok=True)
-            tasks.append({"id": job.id, "folder": str(folder), "layer": str(layer),
-                          "variants": job.variants, "camera": job.camera,
-                          "settings": settings, "digest": digest, "values": job.values,
-                          "time": study.time})
+        tasks, records = plan_jobs(study, out, force)
         skipped = len(records)
         dashboard = None
         if tasks:
