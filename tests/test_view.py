@@ -397,6 +397,40 @@ def test_a_painting_far_away_keeps_a_small_level_of_its_texture_on_the_gpu(tmp_p
         assert rms < 0.005, (place, rms)  # measured 0.28 % from 6 m
 
 
+def test_a_captured_paintings_own_mip_levels_are_the_viewers(tmp_path):
+    """A texture with the capture chain's mip files beside it (``write_mip_pngs``: a 3000-px
+    albedo, too large for the viewer's 2048) is shown from its own levels: 1500, 750, 375
+    and 187 px (the viewer's halving of it fitted to 2048 would give 2048 ... 256), each the
+    file's pixels; a level a foreign tool rewrote (uniform 0.25 grey) is the one shown."""
+    import base64
+
+    from PIL import Image
+
+    from capture_pipeline.asset.pyramid import write_mip_pngs
+    from lightsim.view.snapshot import viewer_data
+    from lightsim.view.viewer import write_viewer
+
+    y, x = np.mgrid[0:3000, 0:3000] / 3000.0
+    colour = np.stack([0.2 + 0.6 * x, 0.3 + 0.4 * y, 0.5 + 0.3 * np.sin(9 * x * y)], axis=2)
+    names = write_mip_pngs(tmp_path / "albedo.png", np.round(colour * 255).astype(np.uint8),
+                           srgb=True)
+    assert names == [f"albedo_mip{n}.png" for n in range(1, 5)]
+    grey = round((1.055 * 0.25 ** (1 / 2.4) - 0.055) * 255)
+    Image.fromarray(np.full((375, 375, 3), grey, np.uint8)).save(tmp_path / "albedo_mip3.png")
+    scene = _candle_over_a_textured_plane(tmp_path / "floor.usda", "./albedo.png", 0.5, 2.0,
+                                          (0.9, 0.6, 0.0))
+    write_viewer(scene, tmp_path / "viewer", size=SIZE)
+    (_, pyramid), = viewer_data(tmp_path / "viewer")["textures"].items()
+    assert [max(s) for s in pyramid["sizes"]] == [187, 375, 750, 1500]
+
+    def decoded(uri):
+        return np.asarray(Image.open(io.BytesIO(base64.b64decode(uri.split(",", 1)[1]))), int)
+
+    for level, uri in zip((4, 3, 2, 1), pyramid["levels"]):
+        written = np.asarray(Image.open(tmp_path / f"albedo_mip{level}.png"), int)
+        assert np.abs(decoded(uri) - written).max() <= 1, level
+
+
 def test_texture_levels_are_averaged_in_linear_light_and_written_once(viewer):
     """A pixel checkerboard of linear 0 and 1 halves to linear 0.5, which sRGB encodes as
     1.055 * 0.5^(1/2.4) - 0.055 = 0.7354 (188 of 255; averaged as encoded it would be 128);

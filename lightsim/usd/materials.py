@@ -36,7 +36,18 @@ import numpy as np
 from lightsim.errors import SceneError
 from lightsim.usd.layered import layered_bsdf
 
-__all__ = ["PREVIEW_SURFACE_DEFAULTS", "MaterialTranslator"]
+__all__ = ["PREVIEW_SURFACE_DEFAULTS", "MaterialTranslator", "mip_files"]
+
+
+def mip_files(path) -> list[Path]:
+    """``path`` and the mip levels beside it, ``NAME_mip1.png``, ``NAME_mip2.png``... (as the
+    capture chain writes them, :func:`capture_pipeline.asset.pyramid.write_mip_pngs`) up to
+    the first level missing."""
+    path = Path(path)
+    files = [path]
+    while (level := path.with_name(f"{path.stem}_mip{len(files)}.png")).is_file():
+        files.append(level)
+    return files
 
 PREVIEW_SURFACE_DEFAULTS = {
     "diffuseColor": (0.18, 0.18, 0.18),
@@ -88,10 +99,14 @@ class MaterialTranslator:
         self._material_path: str | None = None
 
     # -- textures ---------------------------------------------------------------------------
-    def _image(self, shader, file_attr, colorspace: str) -> np.ndarray:
+    def _image(self, shader, file_attr, colorspace: str, level: int = 0) -> np.ndarray:
+        """The texture file's pixels, linear where sRGB, RGBA; ``level`` > 0: its mip level
+        ``NAME_mipN.png`` beside it (:func:`mip_files`)."""
         asset = file_attr.Get()
         authored = asset.path if asset is not None else ""
         resolved = asset.resolvedPath if asset is not None else ""
+        if level and resolved:
+            authored = resolved = str(mip_files(resolved)[level])
         prim_path = str(shader.GetPath())
         if not resolved or not Path(resolved).is_file():
             raise SceneError(f"texture {authored!r} not found; fix inputs:file",
@@ -169,14 +184,15 @@ class MaterialTranslator:
         flip = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
         return flip @ st_matrix @ flip
 
-    def _texture(self, shader, output_name: str, raw: bool, channels: int):
-        """A Mitsuba bitmap texture dict for a UsdUVTexture output."""
+    def _texture(self, shader, output_name: str, raw: bool, channels: int, level: int = 0):
+        """A Mitsuba bitmap texture dict for a UsdUVTexture output (of its file's mip
+        ``level``)."""
         from pxr import UsdShade
 
         uv_shader = UsdShade.Shader(shader)
         colorspace = str(uv_shader.GetInput("sourceColorSpace").Get() or "auto") \
             if uv_shader.GetInput("sourceColorSpace") else "auto"
-        image = self._image(shader, uv_shader.GetInput("file"), colorspace)
+        image = self._image(shader, uv_shader.GetInput("file"), colorspace, level)
         data = image.copy()
         for name, default in (("scale", (1, 1, 1, 1)), ("bias", (0, 0, 0, 0))):
             inp = uv_shader.GetInput(name)
@@ -204,6 +220,33 @@ class MaterialTranslator:
         if uv_matrix is not None:
             texture["to_uv"] = self.mi.ScalarTransform3f(uv_matrix)
         return texture, picked
+
+    def texture_levels(self, surface, name: str) -> list:
+        """The arrays an input's texture gives at each mip level its file has beside it
+        (:func:`mip_files`), largest first, decoded as :meth:`_input` (``diffuseColor``...)
+        or :meth:`normal_texture` (``normal``) decodes the file itself; [] without mip files
+        or without a texture."""
+        from pxr import UsdShade
+
+        inp = surface.GetInput(name)
+        if not inp or not inp.HasConnectedSource():
+            return []
+        source, output_name, _ = inp.GetConnectedSource()
+        shader = UsdShade.Shader(source.GetPrim())
+        asset = shader.GetInput("file").Get() if shader.GetInput("file") else None
+        if str(shader.GetIdAttr().Get()) != "UsdUVTexture" or asset is None \
+                or not asset.resolvedPath:
+            return []
+        levels = range(len(mip_files(asset.resolvedPath)))
+        if len(levels) < 2:
+            return []
+        if name == "normal":
+            return [self._encoded_normals(source.GetPrim(), self._texture(
+                source.GetPrim(), "rgb", raw=True, channels=3, level=level)[1])
+                for level in levels]
+        kind = "color" if name == "diffuseColor" else "float"
+        return [self._texture(source.GetPrim(), output_name, kind != "color",
+                              3 if kind == "color" else 1, level)[1] for level in levels]
 
     def _input(self, surface, name, kind):
         """``(value, texture dict or None, texture array or None)`` for an input."""
@@ -348,18 +391,26 @@ class MaterialTranslator:
             self.warn(surface.GetPrim(), "inputs:normal is not a UsdUVTexture; normal map dropped")
             return None
         texture, data = self._texture(source.GetPrim(), "rgb", raw=True, channels=3)
-        # UsdPreviewSurface asks for scale (2,2,2,1) and bias (-1,-1,-1,0) so that the texture
-        # yields a tangent-space normal in [-1, 1]; Mitsuba's normalmap decodes 2 v - 1 itself.
-        scale = UsdShade.Shader(source.GetPrim()).GetInput("scale")
-        if scale and scale.Get() is not None and float(np.asarray(scale.Get())[0]) > 1.5:
-            length = np.linalg.norm(data, axis=2, keepdims=True)
-            encoded = (data / np.where(length > 0, length, 1.0) + 1.0) / 2.0
-        else:
-            self.warn(surface.GetPrim(), "normal texture has no scale (2,2,2,1) / bias "
-                      "(-1,-1,-1,0); it is read as normals encoded in [0, 1]")
-            encoded = data
+        encoded = self._encoded_normals(source.GetPrim(), data, surface.GetPrim())
         texture["bitmap"] = self.mi.Bitmap(np.ascontiguousarray(encoded, dtype=np.float32))
         return texture, encoded
+
+    def _encoded_normals(self, shader, data, owner=None) -> np.ndarray:
+        """(h, w, 3) tangent-space normals encoded in [0, 1] from a normal UsdUVTexture's
+        (h, w, 3) ``data`` (scale and bias applied); ``owner``: the prim a missing scale and
+        bias is reported on."""
+        from pxr import UsdShade
+
+        # UsdPreviewSurface asks for scale (2,2,2,1) and bias (-1,-1,-1,0) so that the texture
+        # yields a tangent-space normal in [-1, 1]; Mitsuba's normalmap decodes 2 v - 1 itself.
+        scale = UsdShade.Shader(shader).GetInput("scale")
+        if scale and scale.Get() is not None and float(np.asarray(scale.Get())[0]) > 1.5:
+            length = np.linalg.norm(data, axis=2, keepdims=True)
+            return (data / np.where(length > 0, length, 1.0) + 1.0) / 2.0
+        if owner is not None:
+            self.warn(owner, "normal texture has no scale (2,2,2,1) / bias (-1,-1,-1,0); it is "
+                      "read as normals encoded in [0, 1]")
+        return data
 
     def _normal_mapped(self, surface, normal_inp, bsdf):
         found = self.normal_texture(surface)

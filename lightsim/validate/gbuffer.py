@@ -35,6 +35,16 @@ class GBuffer:
     metal_f0: np.ndarray | None = None
 
 
+def _bound_surface(stage, prim_path: str):
+    """(Material, its surface shader) bound to a prim; None for what it has not."""
+    from pxr import UsdShade
+
+    prim = stage.GetPrimAtPath(prim_path) if prim_path.startswith("/") else None
+    material = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()[0] if prim else None
+    surface = material.ComputeSurfaceSource()[0] if material else None
+    return material, surface
+
+
 def _surface(materials, stage, prim_path: str):
     """(albedo value or texture array, roughness, ior, encoded normal map or None, metal F0
     or None, coat) of the UsdPreviewSurface bound to a prim; the specification's fallbacks when
@@ -45,13 +55,9 @@ def _surface(materials, stage, prim_path: str):
     UsdPreviewSurface colour as F0 and its ``lightsim:roughness``; a ``varnished_paint`` is
     its albedo over ``lightsim:coatTransmission`` under a coat of ``lightsim:roughness`` and
     ``lightsim:coatIor``."""
-    from pxr import UsdShade
-
     from lightsim.usd.materials import PREVIEW_SURFACE_DEFAULTS as DEFAULTS
 
-    prim = stage.GetPrimAtPath(prim_path) if prim_path.startswith("/") else None
-    material = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()[0] if prim else None
-    surface = material.ComputeSurfaceSource()[0] if material else None
+    material, surface = _bound_surface(stage, prim_path)
     if not surface:
         return (np.asarray(DEFAULTS["diffuseColor"]), DEFAULTS["roughness"], DEFAULTS["ior"],
                 None, None, abs(DEFAULTS["ior"] - 1.0) > 1e-3)

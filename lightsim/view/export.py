@@ -7,9 +7,10 @@ uvs, trimesh's GLB writer), named by its index in ``materials``: the material of
 :func:`lightsim.validate.shader.shade` reads it (linear albedo, a texture or a value; perceptual
 roughness; ior, with the varnish's coat term wherever it is not 1, as the ``coat`` model; the
 encoded tangent-space normal map). Each texture is a pyramid of levels (``textures``,
-shared by the meshes and hypotheses that use it): the map fitted to ``TEXTURE_MAX`` pixels a
-side, then halved by area averaging in linear light, as the capture chain's pyramids are
-(Williams 1983), down to ``TEXTURE_MIN``; the viewer keeps on the GPU only the level its
+shared by the meshes and hypotheses that use it): the capture chain's own mip files where
+they are beside the map (from the largest that fits ``TEXTURE_MAX`` pixels a side), else the
+map fitted to ``TEXTURE_MAX``, then halved by area averaging in linear light, as the capture
+chain's pyramids are (Williams 1983), down to ``TEXTURE_MIN``; the viewer keeps on the GPU only the level its
 viewing distance needs (at least a texel a screen pixel), so a room of captured paintings
 fits a laptop GPU's memory. Lights are the SphereLights of the
 variant as point lights of their luminous intensity in linear Rec.709 (cd, as the validation
@@ -122,14 +123,18 @@ def _halved(image: np.ndarray) -> np.ndarray:
     return image[:2 * h, :2 * w].reshape(h, 2, w, 2, -1).mean(axis=(1, 3))
 
 
-def texture_pyramid(image: np.ndarray, colour: bool) -> dict:
+def texture_pyramid(image: np.ndarray, colour: bool, mips: list | None = None) -> dict:
     """``{"sizes", "levels"}`` of a linear (colour) or raw (data) (h, w, 3) map in [0, 1]: the
-    map fitted to ``TEXTURE_MAX``, halved down to ``TEXTURE_MIN``, smallest first."""
-    level = _fitted(np.asarray(image, np.float64)[..., :3])
-    levels = [level]
-    while max(level.shape[:2]) > TEXTURE_MIN:
-        level = _halved(level)
-        levels.append(level)
+    map fitted to ``TEXTURE_MAX``, halved down to ``TEXTURE_MIN``, smallest first. ``mips``:
+    the map's own levels, largest first (the capture chain's ``NAME_mipN.png``, the map
+    itself included), used from the first that fits ``TEXTURE_MAX`` on, and halved further
+    only below the last of them."""
+    levels = [np.asarray(m, np.float64)[..., :3] for m in mips or []
+              if max(np.shape(m)[:2]) <= TEXTURE_MAX]
+    if not levels:
+        levels = [_fitted(np.asarray(image, np.float64)[..., :3])]
+    while max(levels[-1].shape[:2]) > TEXTURE_MIN:
+        levels.append(_halved(levels[-1]))
     levels.reverse()
     return {"sizes": [[int(v.shape[1]), int(v.shape[0])] for v in levels],
             "levels": [_png_data_uri(v, colour) for v in levels]}
@@ -148,11 +153,12 @@ def _srgb(linear: np.ndarray) -> np.ndarray:
 
 
 def _material(materials, stage, prim_path: str, textures: dict) -> dict:
-    from lightsim.validate.gbuffer import _surface
+    from lightsim.validate.gbuffer import _bound_surface, _surface
 
     from pxr import UsdShade
 
     albedo, roughness, ior, normal_map, metal_f0, coat = _surface(materials, stage, prim_path)
+    material, surface = _bound_surface(stage, prim_path)
     entry = {"prim": prim_path, "roughness": float(roughness), "ior": float(ior)}
     if metal_f0 is not None:       # a layered metal: GGX with Schlick's Fresnel of its F0
         bound = UsdShade.MaterialBindingAPI(stage.GetPrimAtPath(prim_path)).ComputeBoundMaterial()
@@ -162,11 +168,18 @@ def _material(materials, stage, prim_path: str, textures: dict) -> dict:
 
         entry.update(coat=True, **coat_table(roughness, ior))
     if albedo.ndim == 3:
-        entry["albedoMap"] = _texture_key(textures, texture_pyramid(albedo, colour=True))
+        mips = materials.texture_levels(surface, "diffuseColor")
+        kind = material.GetPrim().GetAttribute("lightsim:bsdf")
+        if kind and kind.Get() == "varnished_paint":     # the paint under its coat, as _surface
+            transmission = float(material.GetPrim().GetAttribute("lightsim:coatTransmission")
+                                 .Get())
+            mips = [np.clip(m / transmission, 0.0, 1.0) for m in mips]
+        entry["albedoMap"] = _texture_key(textures, texture_pyramid(albedo, True, mips))
     else:
         entry["albedo"] = [float(c) for c in albedo[:3]]
     if normal_map is not None:
-        entry["normalMap"] = _texture_key(textures, texture_pyramid(normal_map, colour=False))
+        entry["normalMap"] = _texture_key(textures, texture_pyramid(
+            normal_map, False, materials.texture_levels(surface, "normal")))
     return entry
 
 
