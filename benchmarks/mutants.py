@@ -100,6 +100,21 @@ MUTANTS = [
      "lightsim/mitsuba/coated_conductor.py",
      '"k": _regular(wavelengths, k / coat_ior)', '"k": _regular(wavelengths, k)',
      ["tests/test_coated_conductor.py"]),
+    ("varnish: the coat's transmission towards the camera dropped", "capture_pipeline/ps/varnish.py",
+     "seen * coat_factor(mu_view, alpha, ior), np.nan)", "seen, np.nan)",
+     ["tests/test_capture_chain.py"]),
+    ("varnish: the lights weighted by their irradiance, not its square",
+     "capture_pipeline/ps/varnish.py",
+     "weights = (np.asarray(factor, dtype=np.float32) * lit) ** 2",
+     "weights = np.asarray(factor, dtype=np.float32) * lit",
+     ["tests/test_capture_chain.py"]),
+    ("streaming depth: the sine transform's eigenvalues over rows, not rows + 1",
+     "capture_pipeline/integration/streaming.py",
+     "(2 * np.cos(np.pi * k / (rows + 1)) - 2)", "(2 * np.cos(np.pi * k / rows) - 2)",
+     ["tests/test_integration_streaming.py"]),
+    ("lobe fit: an absolute ridge", "capture_pipeline/ps/specular.py",
+     "ridge = 1e-12 * np.trace(gram, axis1=1, axis2=2)[:, None, None] + 1e-300",
+     "ridge = 1e-30", ["tests/test_ps.py"]),
 ]
 """(name, file, exact original text, mutated text, tests of the area)."""
 
