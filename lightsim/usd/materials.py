@@ -49,6 +49,7 @@ def mip_files(path) -> list[Path]:
         files.append(level)
     return files
 
+
 PREVIEW_SURFACE_DEFAULTS = {
     "diffuseColor": (0.18, 0.18, 0.18),
     "emissiveColor": (0.0, 0.0, 0.0),
@@ -221,11 +222,12 @@ class MaterialTranslator:
             texture["to_uv"] = self.mi.ScalarTransform3f(uv_matrix)
         return texture, picked
 
-    def texture_levels(self, surface, name: str) -> list:
+    def texture_levels(self, surface, name: str, largest: int | None = None) -> list:
         """The arrays an input's texture gives at each mip level its file has beside it
         (:func:`mip_files`), largest first, decoded as :meth:`_input` (``diffuseColor``...)
         or :meth:`normal_texture` (``normal``) decodes the file itself; [] without mip files
-        or without a texture."""
+        or without a texture. ``largest``: levels longer than this (pixels) are not read."""
+        from PIL import Image
         from pxr import UsdShade
 
         inp = surface.GetInput(name)
@@ -237,9 +239,15 @@ class MaterialTranslator:
         if str(shader.GetIdAttr().Get()) != "UsdUVTexture" or asset is None \
                 or not asset.resolvedPath:
             return []
-        levels = range(len(mip_files(asset.resolvedPath)))
-        if len(levels) < 2:
+        files = mip_files(asset.resolvedPath)
+        if len(files) < 2:
             return []
+
+        def fits(path):
+            with Image.open(path) as image:         # the header only
+                return largest is None or max(image.size) <= largest
+
+        levels = [level for level, path in enumerate(files) if fits(path)]
         if name == "normal":
             return [self._encoded_normals(source.GetPrim(), self._texture(
                 source.GetPrim(), "rgb", raw=True, channels=3, level=level)[1])

@@ -10,9 +10,9 @@ encoded tangent-space normal map). Each texture is a pyramid of levels (``textur
 shared by the meshes and hypotheses that use it): the capture chain's own mip files where
 they are beside the map (from the largest that fits ``TEXTURE_MAX`` pixels a side), else the
 map fitted to ``TEXTURE_MAX``, then halved by area averaging in linear light, as the capture
-chain's pyramids are (Williams 1983), down to ``TEXTURE_MIN``; the viewer keeps on the GPU only the level its
-viewing distance needs (at least a texel a screen pixel), so a room of captured paintings
-fits a laptop GPU's memory. Lights are the SphereLights of the
+chain's pyramids are (Williams 1983), down to ``TEXTURE_MIN``; the viewer keeps on the GPU
+only the level its viewing distance needs (at least a texel a screen pixel), so a room of
+captured paintings fits a laptop GPU's memory. Lights are the SphereLights of the
 variant as point lights of their luminous intensity in linear Rec.709 (cd, as the validation
 tool's built-in shader takes them) and of their scotopic intensity with the rod weights of
 their spectrum (:mod:`lightsim.view.scotopic`), each with its abacus entry's flicker over
@@ -168,7 +168,7 @@ def _material(materials, stage, prim_path: str, textures: dict) -> dict:
 
         entry.update(coat=True, **coat_table(roughness, ior))
     if albedo.ndim == 3:
-        mips = materials.texture_levels(surface, "diffuseColor")
+        mips = materials.texture_levels(surface, "diffuseColor", TEXTURE_MAX)
         kind = material.GetPrim().GetAttribute("lightsim:bsdf")
         if kind and kind.Get() == "varnished_paint":     # the paint under its coat, as _surface
             transmission = float(material.GetPrim().GetAttribute("lightsim:coatTransmission")
@@ -179,7 +179,7 @@ def _material(materials, stage, prim_path: str, textures: dict) -> dict:
         entry["albedo"] = [float(c) for c in albedo[:3]]
     if normal_map is not None:
         entry["normalMap"] = _texture_key(textures, texture_pyramid(
-            normal_map, False, materials.texture_levels(surface, "normal")))
+            normal_map, False, materials.texture_levels(surface, "normal", TEXTURE_MAX)))
     return entry
 
 
