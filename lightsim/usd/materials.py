@@ -100,14 +100,14 @@ class MaterialTranslator:
         self._material_path: str | None = None
 
     # -- textures ---------------------------------------------------------------------------
-    def _image(self, shader, file_attr, colorspace: str, level: int = 0) -> np.ndarray:
-        """The texture file's pixels, linear where sRGB, RGBA; ``level`` > 0: its mip level
-        ``NAME_mipN.png`` beside it (:func:`mip_files`)."""
+    def _image(self, shader, file_attr, colorspace: str, level: Path | None = None) -> np.ndarray:
+        """The texture file's pixels, linear where sRGB, RGBA; ``level``: one of its mip
+        files (:func:`mip_files`) read in its place."""
         asset = file_attr.Get()
         authored = asset.path if asset is not None else ""
         resolved = asset.resolvedPath if asset is not None else ""
-        if level and resolved:
-            authored = resolved = str(mip_files(resolved)[level])
+        if level is not None:
+            authored = resolved = str(level)
         prim_path = str(shader.GetPath())
         if not resolved or not Path(resolved).is_file():
             raise SceneError(f"texture {authored!r} not found; fix inputs:file",
@@ -185,8 +185,9 @@ class MaterialTranslator:
         flip = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, 1.0]])
         return flip @ st_matrix @ flip
 
-    def _texture(self, shader, output_name: str, raw: bool, channels: int, level: int = 0):
-        """A Mitsuba bitmap texture dict for a UsdUVTexture output (of its file's mip
+    def _texture(self, shader, output_name: str, raw: bool, channels: int,
+                 level: Path | None = None):
+        """A Mitsuba bitmap texture dict for a UsdUVTexture output (of its file's mip file
         ``level``)."""
         from pxr import UsdShade
 
@@ -247,7 +248,7 @@ class MaterialTranslator:
             with Image.open(path) as image:         # the header only
                 return largest is None or max(image.size) <= largest
 
-        levels = [level for level, path in enumerate(files) if fits(path)]
+        levels = [path for path in files if fits(path)]
         if name == "normal":
             return [self._encoded_normals(source.GetPrim(), self._texture(
                 source.GetPrim(), "rgb", raw=True, channels=3, level=level)[1])

@@ -9,7 +9,7 @@ import numpy as np
 
 from lightsim.errors import SceneError
 
-__all__ = ["GBuffer", "render_gbuffer", "scene_point_lights"]
+__all__ = ["GBuffer", "paint_under_coat", "render_gbuffer", "scene_point_lights"]
 
 
 @dataclass
@@ -45,6 +45,13 @@ def _bound_surface(stage, prim_path: str):
     return material, surface
 
 
+def paint_under_coat(material_prim, albedo):
+    """A ``varnished_paint`` Material's paint: the measured ``albedo`` (any shape) over its
+    ``lightsim:coatTransmission``, clipped to [0, 1]."""
+    transmission = float(material_prim.GetAttribute("lightsim:coatTransmission").Get())
+    return np.clip(albedo / transmission, 0.0, 1.0)
+
+
 def _surface(materials, stage, prim_path: str):
     """(albedo value or texture array, roughness, ior, encoded normal map or None, metal F0
     or None, coat) of the UsdPreviewSurface bound to a prim; the specification's fallbacks when
@@ -75,9 +82,7 @@ def _surface(materials, stage, prim_path: str):
         f0 = np.asarray(diffuse, dtype=np.float64)[:3]
         return albedo, float(layered_roughness.Get()), float(ior), normal_map, f0, False
     if kind == "varnished_paint":
-        paint = np.clip(albedo / float(prim.GetAttribute("lightsim:coatTransmission").Get()),
-                        0.0, 1.0)
-        return (paint, float(layered_roughness.Get()),
+        return (paint_under_coat(prim, albedo), float(layered_roughness.Get()),
                 float(prim.GetAttribute("lightsim:coatIor").Get()), normal_map, None, True)
     coat = abs(float(ior) - 1.0) > 1e-3 and roughness_texture is None
     return albedo, float(roughness), float(ior), normal_map, None, coat

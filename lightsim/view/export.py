@@ -153,7 +153,7 @@ def _srgb(linear: np.ndarray) -> np.ndarray:
 
 
 def _material(materials, stage, prim_path: str, textures: dict) -> dict:
-    from lightsim.validate.gbuffer import _bound_surface, _surface
+    from lightsim.validate.gbuffer import _bound_surface, _surface, paint_under_coat
 
     from pxr import UsdShade
 
@@ -171,9 +171,7 @@ def _material(materials, stage, prim_path: str, textures: dict) -> dict:
         mips = materials.texture_levels(surface, "diffuseColor", TEXTURE_MAX)
         kind = material.GetPrim().GetAttribute("lightsim:bsdf")
         if kind and kind.Get() == "varnished_paint":     # the paint under its coat, as _surface
-            transmission = float(material.GetPrim().GetAttribute("lightsim:coatTransmission")
-                                 .Get())
-            mips = [np.clip(m / transmission, 0.0, 1.0) for m in mips]
+            mips = [paint_under_coat(material.GetPrim(), m) for m in mips]
         entry["albedoMap"] = _texture_key(textures, texture_pyramid(albedo, True, mips))
     else:
         entry["albedo"] = [float(c) for c in albedo[:3]]
